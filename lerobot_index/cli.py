@@ -1,0 +1,114 @@
+"""`lerobot-index`: the project's command line (demo, annotate, hands, ...)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+
+def _parse_slice(text: str) -> tuple[int, int]:
+    lo, hi = (int(x) for x in text.split(":"))
+    return lo, hi
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from lerobot_index.demo import run_demo
+
+    return run_demo(Path(args.output_dir), quick=args.quick)
+
+
+def _cmd_annotate(args: argparse.Namespace) -> int:
+    from lerobot_index.converters.annotate import annotate_dataset
+    from lerobot_index.intent import IntentBounds
+
+    bounds = None
+    if (args.d_min is None) != (args.d_max is None):
+        raise SystemExit("give both --d-min and --d-max, or neither (calibrate from the data)")
+    if args.d_min is not None:
+        bounds = IntentBounds(args.d_min, args.d_max)
+    result = annotate_dataset(
+        repo_id=args.repo_id,
+        root=args.root,
+        output_dir=args.output_dir,
+        output_repo_id=args.output_repo_id,
+        hand=args.hand,
+        hand_slice=_parse_slice(args.hand_slice),
+        hand_units=args.hand_units,
+        embodiment=args.embodiment,
+        bounds=bounds,
+        low_percentile=args.low_percentile,
+        high_percentile=args.high_percentile,
+    )
+    print(json.dumps(result.calibration.to_dict()["bounds"], indent=2))
+    print(f"annotated copy written to {result.root}")
+    return 0
+
+
+def _cmd_hands(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from lerobot_index.intent import get_hand_model, list_hand_models
+
+    for name in list_hand_models():
+        hand = get_hand_model(name)
+        sweep = hand.aperture(
+            hand.normalized_to_joints(np.array([[a] * 5 + [1.0] for a in (-1.0, 0.0, 1.0)]))
+        )
+        print(f"{name:8s} {hand.spec.robosuite_gripper:18s} joints {list(hand.joint_names)}")
+        print(f"{'':8s} aperture open / half / closed: " + " / ".join(f"{1000 * d:.1f} mm" for d in sweep))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
+
+    parser = argparse.ArgumentParser(prog="lerobot-index", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="the main job on the embedded default data (see README)")
+    demo.add_argument("--output-dir", default="outputs/demo", help="report and intermediate results")
+    demo.add_argument("--quick", action="store_true", help="minute-scale smoke version")
+    demo.set_defaults(func=_cmd_demo)
+
+    ann = sub.add_parser(
+        "annotate", help="add index.gamma / index.aperture to a LeRobotDataset (writes a copy)"
+    )
+    ann.add_argument("--repo-id", required=True, help="source dataset repo id")
+    ann.add_argument("--root", required=True, help="source dataset folder (never modified)")
+    ann.add_argument("--output-dir", required=True, help="folder of the annotated copy")
+    ann.add_argument("--output-repo-id", default=None, help="repo id of the copy (default: <repo-id>_intent)")
+    ann.add_argument("--hand", default="fdh6", help="hand model id (lerobot-index hands)")
+    ann.add_argument("--hand-slice", default="6:12", help="where the 6 hand joints sit in `action`, lo:hi")
+    ann.add_argument(
+        "--hand-units", default="rad", choices=["rad", "normalized"], help="radians, or robosuite's [-1, 1]"
+    )
+    ann.add_argument(
+        "--embodiment", default=None, help="embodiment id stored with the bounds (default: hand)"
+    )
+    ann.add_argument("--d-min", type=float, default=None, help="explicit grasp-pose aperture (m), all tasks")
+    ann.add_argument("--d-max", type=float, default=None, help="explicit open aperture (m), all tasks")
+    ann.add_argument("--low-percentile", type=float, default=DEFAULT_LOW_PERCENTILE, help="d_min percentile")
+    ann.add_argument(
+        "--high-percentile", type=float, default=DEFAULT_HIGH_PERCENTILE, help="d_max percentile"
+    )
+    ann.set_defaults(func=_cmd_annotate)
+
+    hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
+    hands.set_defaults(func=_cmd_hands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(message)s"
+    )
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""`lerobot-index demo`: the main job on the embedded default data, as a list of resumable stages.
+
+Target pipeline: scripted demonstrations -> convert -> train Stage 1 -> train Stage 2 -> eval -> report.
+Each stage writes a `.done` marker in its folder, so a rerun skips what is finished. Stages whose
+implementation has not landed yet are reported as such, never faked.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Stage:
+    name: str
+    run: Callable[[Path, bool], dict] | None
+    """(stage_dir, quick) -> summary dict; None while the stage is not implemented yet."""
+    pending: str = ""
+    """What is missing, for a stage without an implementation."""
+
+
+def _hand_intent_stage(stage_dir: Path, quick: bool) -> dict:
+    """Aperture and γ of both hand models along a closing sweep: the γ signal every later stage uses."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from lerobot_index.intent import IntentBounds, get_hand_model, list_hand_models
+
+    closure = np.linspace(-1.0, 1.0, 41 if quick else 201)
+    summary: dict = {}
+    fig, (ax_d, ax_g) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for name in list_hand_models():
+        hand = get_hand_model(name)
+        action = np.stack([closure] * 5 + [np.ones_like(closure)], axis=-1)  # thumb rotated to oppose
+        d = hand.aperture(hand.normalized_to_joints(action))
+        turn = int(np.argmin(d))
+        # Closed reference = the pose where thumb and fingertips meet (the tightest grasp of this sweep),
+        # not the joint-limit pose: past the turning point the fingers curl by the thumb and d grows again.
+        bounds = IntentBounds(d_min=float(d[turn]), d_max=float(d[0]))
+        g = bounds.gamma(d[: turn + 1])
+        ax_d.plot(closure, 1000 * d, label=f"{name} ({hand.spec.robosuite_gripper})")
+        ax_d.axvline(closure[turn], ls=":", lw=0.8, color=ax_d.lines[-1].get_color())
+        ax_g.plot(closure[: turn + 1], g, label=name)
+        summary[name] = {
+            "aperture_open_mm": round(1000 * float(d[0]), 1),
+            "aperture_min_mm": round(1000 * float(d[turn]), 1),
+            "closure_at_min": round(float(closure[turn]), 3),
+            "aperture_closed_mm": round(1000 * float(d[-1]), 1),
+            "gamma_monotonic_to_min": bool(np.all(np.diff(g) >= 0)),
+        }
+    ax_d.set(
+        xlabel="hand closure command (robosuite, -1 open .. +1 closed)", ylabel="virtual aperture d_v (mm)"
+    )
+    ax_g.set(xlabel="hand closure command", ylabel="γ", title="γ up to the closed reference")
+    for ax in (ax_d, ax_g):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(stage_dir / "aperture_gamma.png", dpi=120)
+    plt.close(fig)
+    (stage_dir / "hand_intent.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+STAGES: list[Stage] = [
+    Stage("hand_intent", _hand_intent_stage),
+    Stage(
+        "collect", None, "scripted GR-1 + FDH-6 experts writing robosuite demo.hdf5 (issue: scripted experts)"
+    ),
+    Stage("convert", None, "HDF5 -> LeRobotDataset v3 with γ (issue: converters)"),
+    Stage("train_stage1", None, "tiny InDex Stage 1 with lerobot-train (issue: InDexPolicy)"),
+    Stage("train_stage2", None, "tiny InDex Stage 2 diffusion hand decoder (issue: InDexPolicy)"),
+    Stage("eval", None, "robosuite_dex rollouts with the reach/grasp/task funnel (issue: env wrappers)"),
+]
+
+
+def run_demo(output_dir: Path, quick: bool = False) -> int:
+    output_dir.mkdir(parents=True, exist_ok=True)
+    report: dict = {"quick": quick, "stages": {}}
+    for stage in STAGES:
+        stage_dir = output_dir / stage.name
+        marker = stage_dir / ".done"
+        if stage.run is None:
+            logger.warning("stage %-12s NOT AVAILABLE YET: %s", stage.name, stage.pending)
+            report["stages"][stage.name] = {"status": "not implemented yet", "missing": stage.pending}
+            continue
+        if marker.is_file():
+            logger.info("stage %-12s already done (%s), skipped", stage.name, stage_dir)
+            report["stages"][stage.name] = {"status": "done (cached)", **json.loads(marker.read_text())}
+            continue
+        stage_dir.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        logger.info("stage %-12s running ...", stage.name)
+        summary = stage.run(stage_dir, quick)
+        result = {"seconds": round(time.perf_counter() - start, 2), "summary": summary}
+        marker.write_text(json.dumps(result) + "\n")
+        report["stages"][stage.name] = {"status": "done", **result}
+    (output_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    _write_markdown(output_dir, report)
+    missing = [n for n, s in report["stages"].items() if s["status"] == "not implemented yet"]
+    logger.info("report: %s", output_dir / "index.md")
+    if missing:
+        logger.warning(
+            "the main job is incomplete: %d of %d stages not implemented yet", len(missing), len(STAGES)
+        )
+    return 0
+
+
+def _write_markdown(output_dir: Path, report: dict) -> None:
+    lines = ["# lerobot-index demo report", ""]
+    for name, info in report["stages"].items():
+        lines.append(
+            f"- **{name}**: {info['status']}" + (f" — {info['missing']}" if "missing" in info else "")
+        )
+    if (output_dir / "hand_intent" / "aperture_gamma.png").is_file():
+        lines += ["", "![aperture and γ of the hand models](hand_intent/aperture_gamma.png)"]
+    (output_dir / "index.md").write_text("\n".join(lines) + "\n")

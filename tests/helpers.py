@@ -1,0 +1,70 @@
+"""Small LeRobotDatasets of the data contract, built inside tests (nothing is downloaded)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_index.intent import get_hand_model
+
+TASKS = ("lift the red cube", "stack the red cube on the green cube")
+
+
+def closing_hand_actions(hand_name: str, length: int, rng: np.random.Generator) -> np.ndarray:
+    """Hand joint targets (rad) of a reach-then-close demo: open pre-shape, ramp to a grasp pose, hold."""
+    hand = get_hand_model(hand_name)
+    pre = np.array([-1, -1, -1, -1, -0.6, 1.0])
+    grasp = np.array([0.05, 0.05, 0.05, 0.05, 0.1, 1.0]) + rng.normal(0, 0.02, 6)
+    start, end = int(0.4 * length), int(0.7 * length)
+    s = np.clip((np.arange(length) - start) / max(end - start, 1), 0, 1)[:, None]
+    return hand.normalized_to_joints(pre + s * (grasp - pre))
+
+
+def make_hand_dataset(
+    root: Path,
+    repo_id: str = "local/index_test",
+    episodes: int = 3,
+    length: int = 24,
+    image_size: int = 32,
+    fps: int = 30,
+):
+    """A LeRobotDataset with 12-D actions (6 EEF deltas + 6 FDH-6 joints), two tasks and one camera."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    features = {
+        "observation.images.global": {
+            "dtype": "video",
+            "shape": (image_size, image_size, 3),
+            "names": ["height", "width", "channels"],
+        },
+        "observation.state": {"dtype": "float32", "shape": (12,), "names": [f"s{i}" for i in range(12)]},
+        "action": {"dtype": "float32", "shape": (12,), "names": [f"a{i}" for i in range(12)]},
+    }
+    ds = LeRobotDataset.create(
+        repo_id,
+        fps=fps,
+        features=features,
+        root=root,
+        robot_type="gr1_fdh6",
+        use_videos=True,
+        video_backend="pyav",
+    )
+    rng = np.random.default_rng(0)
+    for ep in range(episodes):
+        hand = closing_hand_actions("fdh6", length, rng)
+        for t in range(length):
+            action = np.concatenate([rng.normal(0, 0.005, 6), hand[t]]).astype(np.float32)
+            ds.add_frame(
+                {
+                    "observation.images.global": rng.integers(
+                        0, 255, (image_size, image_size, 3), dtype=np.uint8
+                    ),
+                    "observation.state": rng.normal(0, 1, 12).astype(np.float32),
+                    "action": action,
+                    "task": TASKS[ep % 2],
+                }
+            )
+        ds.save_episode()
+    ds.finalize()
+    return ds
