@@ -1,11 +1,13 @@
 """InDex for LeRobot: intent-conditioned arm-hand coordination for dexterous manipulation.
 
 Imported by LeRobot's plugin discovery (through the `lerobot_policy_index` shim) in every `lerobot-*`
-command, so it only registers: the γ processor step now; the policy config and env configs as they land.
+command, so it only registers: the γ processor step and the `robosuite_dex` env type (the policy config
+when it lands).
 Heavy modules (modeling, envs' simulator, converters) are imported where they are used.
 """
 
+from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 from lerobot_index.intent.processor import IntentProcessorStep
 
 __version__ = "0.1.0"
-__all__ = ["IntentProcessorStep", "__version__"]
+__all__ = ["IntentProcessorStep", "RobosuiteDexEnvConfig", "__version__"]

@@ -1,0 +1,91 @@
+"""`RobosuiteDexEnvConfig`: the LeRobot env type `robosuite_dex` (`lerobot-eval --env.type=robosuite_dex`).
+
+Importing this module registers the config with LeRobot and the gym id with gymnasium; it imports neither
+robosuite nor MuJoCo (the simulator is built on the env's first reset).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+from lerobot_index.envs.gym_env import DEFAULT_CAMERAS, GYM_ID, HAND_HISTORY_KEY
+
+if GYM_ID not in gym.registry:
+    gym.register(id=GYM_ID, entry_point="lerobot_index.envs.gym_env:RobosuiteDexEnv")
+
+
+@EnvConfig.register_subclass("robosuite_dex")
+@dataclass
+class RobosuiteDexEnvConfig(EnvConfig):
+    """robosuite 1.5 task with the GR-1 (fixed lower body) and a dexterous right hand, in contract units."""
+
+    task: str | None = "Lift"
+    """One of Lift, Stack, PickPlaceCan, NutAssemblyRound."""
+    hand: str = "fdh6"
+    """Right hand: fdh6 (Fourier FDH-6) or inspire (Inspire RH56)."""
+    fps: int = 30
+    """Control frequency (Hz); also the rate of rendered videos."""
+    image_size: int = 128
+    """Square camera resolution (pixels)."""
+    episode_length: int | None = None
+    """Control steps per episode; None = the task's default horizon at this control rate."""
+    global_camera: str = DEFAULT_CAMERAS["global"]
+    """robosuite camera behind `observation.images.global`."""
+    wrist_camera: str = DEFAULT_CAMERAS["wrist"]
+    """robosuite camera behind `observation.images.wrist`."""
+    terminate_on_success: bool = True
+    """End the episode at the first step the task succeeds."""
+    grasp_hold_steps: int = 30
+    """Consecutive grasp steps that make a secure hold (the funnel's grasp event)."""
+    torso_yaw: float | None = None
+    """Waist yaw held during the episode (rad); None = the task's default."""
+    torso_pitch: float | None = None
+    """Waist pitch (forward lean) held during the episode (rad); None = the task's default."""
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        size = (self.image_size, self.image_size, 3)
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(12,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(12,)),
+            HAND_HISTORY_KEY: PolicyFeature(type=FeatureType.STATE, shape=(18,)),
+            "pixels/global": PolicyFeature(type=FeatureType.VISUAL, shape=size),
+            "pixels/wrist": PolicyFeature(type=FeatureType.VISUAL, shape=size),
+        }
+        self.features_map = {
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            HAND_HISTORY_KEY: f"observation.{HAND_HISTORY_KEY}",
+            "pixels/global": f"{OBS_IMAGES}.global",
+            "pixels/wrist": f"{OBS_IMAGES}.wrist",
+        }
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_index.envs.configs"
+
+    @property
+    def gym_id(self) -> str:
+        return GYM_ID
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "task": self.task,
+            "hand": self.hand,
+            "image_size": self.image_size,
+            "episode_length": self.episode_length,
+            "control_freq": self.fps,
+            "global_camera": self.global_camera,
+            "wrist_camera": self.wrist_camera,
+            "terminate_on_success": self.terminate_on_success,
+            "grasp_hold_steps": self.grasp_hold_steps,
+            "torso_yaw": self.torso_yaw,
+            "torso_pitch": self.torso_pitch,
+        }

@@ -1,0 +1,279 @@
+"""The robosuite simulation of one task with the GR-1 and a dexterous right hand, read in contract terms.
+
+`DexSim` owns a robosuite env (GR1FixedLowerBody, BASIC composite controller: delta OSC_POSE arms,
+JOINT_POSITION torso/head) and exposes what the wrapper, experts and converters need: the named base frame,
+the measured 12-D state, the hand's fingertips and grasp point, the task object, robosuite's grasp and
+success checks. It knows nothing of LeRobot or gym.
+
+Base frame (data contract): the robot's base body `robot0_base` (fixed, world-aligned at (-0.55, 0, 0.95)).
+OSC's own "base" reference is the site `robot0_right_center`, which tilts with the torso; actions are
+converted between the two every step (see `actions.py`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.envs.tasks import TaskSpec, get_task
+from lerobot_index.intent import get_hand_model
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless rendering on CPU
+
+BASE_FRAME = "robot0_base"
+OSC_FRAME_SITE = "robot0_right_center"
+ROBOT = "GR1FixedLowerBody"
+HAND_GRIPPERS = {
+    "fdh6": ("FourierRightHand", "FourierLeftHand"),
+    "inspire": ("InspireRightHand", "InspireLeftHand"),
+}
+FINGER_WORDS = ("index", "middle", "ring", "pinky")
+TORSO_JOINTS = ("robot0_torso_waist_yaw", "robot0_torso_waist_pitch", "robot0_torso_waist_roll")
+RIGHT_ARM_JOINTS = tuple(
+    f"robot0_r_{j}"
+    for j in (
+        "shoulder_pitch",
+        "shoulder_roll",
+        "shoulder_yaw",
+        "elbow_pitch",
+        "wrist_yaw",
+        "wrist_roll",
+        "wrist_pitch",
+    )
+)
+RIGHT_ARM_READY = (0.26, -0.07, 0.02, -1.87, -0.04, 0.06, -0.17)
+"""Right-arm reset pose under the leaned torso (rad), measured; robosuite adds its init noise on top."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    task: str = "Lift"
+    hand: str = "fdh6"
+    control_freq: int = 30
+    cameras: tuple[tuple[str, str], ...] = ()
+    """(role, robosuite camera name) pairs to render; empty = no rendering (fast, for experts)."""
+    image_size: int = 128
+    torso_yaw: float | None = None
+    """None = the task's default."""
+    torso_pitch: float | None = None
+
+
+def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
+    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+
+
+class DexSim:
+    """One robosuite task env with the dexterous GR-1; reuse it across episodes (a hard reset costs ~10 s)."""
+
+    def __init__(self, config: SimConfig):
+        import robosuite as suite
+        from robosuite import load_composite_controller_config
+
+        if config.hand not in HAND_GRIPPERS:
+            raise ValueError(f"unknown hand {config.hand!r}; known: {', '.join(HAND_GRIPPERS)}")
+        self.config = config
+        self.task: TaskSpec = get_task(config.task)
+        self.hand = get_hand_model(config.hand)
+        self.torso_target = np.array(
+            [
+                self.task.torso_yaw if config.torso_yaw is None else config.torso_yaw,
+                self.task.torso_pitch if config.torso_pitch is None else config.torso_pitch,
+                0.0,
+            ]
+        )
+        camera_names = [name for _, name in config.cameras]
+        self.controller_config = load_composite_controller_config(controller="BASIC", robot=ROBOT)
+        self.env_kwargs = dict(
+            robots=ROBOT,
+            gripper_types=[
+                list(HAND_GRIPPERS[config.hand])
+            ],  # [right, left]; one string would put a right hand on both
+            controller_configs=self.controller_config,
+            has_renderer=False,
+            has_offscreen_renderer=bool(camera_names),
+            use_camera_obs=bool(camera_names),
+            camera_names=camera_names or None,
+            camera_heights=config.image_size,
+            camera_widths=config.image_size,
+            control_freq=config.control_freq,
+            horizon=100_000,  # episodes are ended by the wrapper; robosuite's own horizon never interferes
+            ignore_done=True,
+            hard_reset=False,
+            reward_shaping=False,
+        )
+        if not camera_names:
+            self.env_kwargs.pop("camera_names")
+        self.env = suite.make(self.task.name, **self.env_kwargs)
+        self._bind()
+        self._set_reset_pose()
+
+    # ---- model bookkeeping ------------------------------------------------------------------------------
+    def _bind(self) -> None:
+        """(Re)read names and ids that depend on the compiled model."""
+        env = self.env
+        model = env.sim.model
+        self.robot = env.robots[0]
+        self.gripper = self.robot.gripper["right"]
+        self.prefix = self.gripper.naming_prefix
+        self.split = dict(self.robot.composite_controller._action_split_indexes)
+        self.action_dim = env.action_dim
+        self.hand_qpos_adr = np.array(
+            [model.jnt_qposadr[model.joint_name2id(self.prefix + j)] for j in self.hand.joint_names]
+        )
+        self.torso_qpos_adr = np.array([model.jnt_qposadr[model.joint_name2id(j)] for j in TORSO_JOINTS])
+        self.tip_body_ids = np.array(
+            [model.body_name2id(self.prefix + b) for b in self.hand.fingertip_frames]
+        )
+        self.object = next(o for o in env.model.mujoco_objects if o.name == self.task.object_name)
+        self.object_body_id = model.body_name2id(self.object.root_body)
+        self.reach_site_id = model.site_name2id(self.task.reach_site) if self.task.reach_site else None
+        self.grasp_groups = self._grasp_geom_groups()
+
+    def _grasp_geom_groups(self) -> list[list[str]]:
+        """[thumb collision geoms, finger collision geoms] of the right hand, from the compiled model.
+
+        robosuite's own list for the Fourier hand names the middle proximal link twice and misses the middle
+        intermediate link; deriving the groups from the bodies avoids that class of mistake for every hand.
+        """
+        model = self.env.sim.model
+        thumb, fingers = [], []
+        for g in range(model.ngeom):
+            name = model.geom_id2name(g)
+            if not name or not name.startswith(self.prefix) or model.geom_contype[g] == 0:
+                continue
+            body = model.body_id2name(model.geom_bodyid[g]).lower()
+            if "thumb" in body:
+                thumb.append(name)
+            elif any(w in body for w in FINGER_WORDS):
+                fingers.append(name)
+        return [thumb, fingers]
+
+    # ---- reset --------------------------------------------------------------------------------------------
+    def _set_reset_pose(self) -> None:
+        """Make robosuite's own reset (init_qpos + its init noise) start leaned, with the right hand clear.
+
+        Leaning the upright reset pose by 0.85 rad pushes the right fingers 5 cm into the table (measured),
+        so the right arm starts from `RIGHT_ARM_READY` instead: the pose the arm settles in when the lean is
+        held and the hand is raised off the table (fingertips 2-3 cm above it in Lift).
+        """
+        joints = list(self.robot.robot_joints)
+        init = np.array(self.robot.init_qpos, dtype=np.float64)
+        for name, value in zip(TORSO_JOINTS, self.torso_target, strict=True):
+            init[joints.index(name)] = value
+        for name, value in zip(RIGHT_ARM_JOINTS, RIGHT_ARM_READY, strict=True):
+            init[joints.index(name)] = value
+        self.robot.init_qpos = init
+
+    def reset(self, seed: int | None) -> None:
+        """robosuite's reset (object placement, init noise) from the leaned reset pose."""
+        if seed is not None:
+            # robosuite's samplers hold a reference to env.rng: reseed it in place so they follow.
+            self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        self.env.reset()
+        self._bind()
+
+    def observations(self) -> dict:
+        """robosuite's observation dict after the current state (renders cameras if configured)."""
+        return self.env._get_observations(force_update=True)
+
+    # ---- frames and state ---------------------------------------------------------------------------------
+    def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        data = self.env.sim.data
+        return data.get_body_xpos(BASE_FRAME).copy(), data.get_body_xmat(BASE_FRAME).copy()
+
+    def osc_frame_rotation(self) -> np.ndarray:
+        """OSC's input reference frame in the world, now: the site `robot0_right_center`.
+
+        robosuite re-reads this site's pose every control step before it interprets the action
+        (composite_controller.update_state), so it is a function of the state alone.
+        """
+        return self.env.sim.data.get_site_xmat(OSC_FRAME_SITE).copy()
+
+    def base_to_osc(self) -> np.ndarray:
+        """Rotation taking base-frame vectors to OSC-frame vectors: R_osc^T R_base."""
+        _, r_base = self.base_pose()
+        return self.osc_frame_rotation().T @ r_base
+
+    def eef_pose_base(self) -> tuple[np.ndarray, np.ndarray]:
+        """Grip site (OSC's controlled point) position (m) and rotation matrix in the base frame."""
+        data = self.env.sim.data
+        site = self.gripper.important_sites["grip_site"]
+        t_base, r_base = self.base_pose()
+        pos = r_base.T @ (data.get_site_xpos(site) - t_base)
+        return pos, r_base.T @ data.get_site_xmat(site)
+
+    def hand_qpos(self) -> np.ndarray:
+        """Measured angles (rad) of the 6 actuated hand joints, in the hand model's joint order."""
+        return self.env.sim.data.qpos[self.hand_qpos_adr].copy()
+
+    def state(self) -> np.ndarray:
+        """The contract's 12-D `observation.state`: [eef_pos (m), eef_axis_angle (rad), q_hand (rad)]."""
+        pos, rot = self.eef_pose_base()
+        return np.concatenate([pos, Rotation.from_matrix(rot).as_rotvec(), self.hand_qpos()]).astype(
+            np.float32
+        )
+
+    def torso_qpos(self) -> np.ndarray:
+        return self.env.sim.data.qpos[self.torso_qpos_adr].copy()
+
+    # ---- hand and object geometry ------------------------------------------------------------------------
+    def fingertips_world(self) -> np.ndarray:
+        data = self.env.sim.data
+        rot = data.xmat[self.tip_body_ids].reshape(-1, 3, 3)
+        return data.xpos[self.tip_body_ids] + np.einsum("fij,fj->fi", rot, self.hand.fingertip_offsets)
+
+    def grasp_point(self) -> np.ndarray:
+        """The hand's grasp point: midpoint of the thumb tip and the mean fingertip (world, m)."""
+        tips = self.fingertips_world()
+        return 0.5 * (tips[0] + tips[1:].mean(axis=0))
+
+    def object_point(self) -> np.ndarray:
+        data = self.env.sim.data
+        if self.reach_site_id is not None:
+            return data.site_xpos[self.reach_site_id].copy()
+        return data.xpos[self.object_body_id].copy()
+
+    def reach_distance(self) -> float:
+        return float(np.linalg.norm(self.grasp_point() - self.object_point()))
+
+    def is_grasping(self) -> bool:
+        """robosuite's `_check_grasp`: a thumb geom and a finger geom both touch the task object."""
+        return bool(self.env._check_grasp(gripper=self.grasp_groups, object_geoms=self.object))
+
+    def hand_object_contacts(self) -> int:
+        """Number of active contacts between any hand collision geom and the task object."""
+        sim = self.env.sim
+        hand = {sim.model.geom_name2id(g) for group in self.grasp_groups for g in group}
+        obj = {sim.model.geom_name2id(g) for g in self.object.contact_geoms}
+        count = 0
+        for c in sim.data.contact[: sim.data.ncon]:
+            if (c.geom1 in hand and c.geom2 in obj) or (c.geom2 in hand and c.geom1 in obj):
+                count += 1
+        return count
+
+    def is_success(self) -> bool:
+        return bool(self.env._check_success())
+
+    # ---- stepping ------------------------------------------------------------------------------------------
+    def hold_vector(self) -> np.ndarray:
+        """robosuite action holding still: torso at its target, head and left arm put, left hand open.
+
+        The right arm and right hand slices are left at zero for the caller to fill.
+        """
+        vec = np.zeros(self.action_dim)
+        lo, hi = self.split["torso"]
+        # JOINT_POSITION delta, output ±0.5 rad: a = error / 0.5 sets the goal straight on the target.
+        vec[lo:hi] = np.clip((self.torso_target - self.torso_qpos()) / 0.5, -1.0, 1.0)
+        lo, hi = self.split["left_gripper"]
+        vec[lo:hi] = -1.0  # hand action 0 would be half closed
+        return vec
+
+    def step(self, robosuite_action: np.ndarray) -> dict:
+        obs, _, _, _ = self.env.step(robosuite_action)
+        return obs
+
+    def close(self) -> None:
+        self.env.close()

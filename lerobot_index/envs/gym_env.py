@@ -1,0 +1,175 @@
+"""`RobosuiteDexEnv`: a gymnasium env of one task, speaking the data contract, for LeRobot's eval loop.
+
+Observation: `pixels/{global,wrist}` (HWC uint8, upright), `agent_pos` (12-D state), `hand_history` (18-D:
+the last 3 measured hand states, oldest first, edge-padded at reset). Action: the 12-D physical action.
+`info` carries the funnel events of the step (reach, grasp, grasp_held, is_success), the grasp-point to
+object distance, hand-object contact count, EEF position and how many action components were clipped.
+The simulator is created lazily on the first `reset()`, so async vector-env workers build their own.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from lerobot_index.envs.actions import ACTION_DIM, ActionMapper
+from lerobot_index.envs.funnel import GRASP_HOLD_STEPS, REACH_TOLERANCE_M, FunnelTracker
+from lerobot_index.envs.tasks import get_task
+
+# agentview keeps the object in view with the torso leaned (the head camera robot0_robotview loses it);
+# the wrist camera sees the object through the approach and grasp (checked on renders of an approach).
+DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
+HISTORY = 3
+HAND_HISTORY_KEY = "hand_history"
+GYM_ID = "robosuite_dex/RobosuiteDex-v0"  # gym namespaces may not contain "."
+
+
+class RobosuiteDexEnv(gym.Env):
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        task: str = "Lift",
+        hand: str = "fdh6",
+        image_size: int = 128,
+        episode_length: int | None = None,
+        control_freq: int = 30,
+        global_camera: str = DEFAULT_CAMERAS["global"],
+        wrist_camera: str = DEFAULT_CAMERAS["wrist"],
+        use_cameras: bool = True,
+        terminate_on_success: bool = True,
+        grasp_hold_steps: int = GRASP_HOLD_STEPS,
+        torso_yaw: float | None = None,
+        torso_pitch: float | None = None,
+        render_mode: str = "rgb_array",
+    ):
+        super().__init__()
+        self.task_spec = get_task(task)
+        self.hand_name = hand
+        self.image_size = image_size
+        self.control_freq = control_freq
+        self.cameras = {"global": global_camera, "wrist": wrist_camera} if use_cameras else {}
+        self.terminate_on_success = terminate_on_success
+        self.torso = (torso_yaw, torso_pitch)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": control_freq}
+        # seconds of the task's 30 Hz horizon, at this control rate
+        self._max_episode_steps = episode_length or round(self.task_spec.horizon * control_freq / 30)
+        self.task_description = self.task_spec.instruction
+        self.task = self.task_spec.name
+        self.funnel = FunnelTracker(grasp_hold_steps)
+
+        pixel_space = gym.spaces.Box(0, 255, (image_size, image_size, 3), dtype=np.uint8)
+        spaces = {
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (12,), dtype=np.float32),
+            HAND_HISTORY_KEY: gym.spaces.Box(-np.inf, np.inf, (6 * HISTORY,), dtype=np.float32),
+        }
+        if self.cameras:
+            spaces["pixels"] = gym.spaces.Dict({role: pixel_space for role in self.cameras})
+        self.observation_space = gym.spaces.Dict(spaces)
+        self.action_space = gym.spaces.Box(-np.inf, np.inf, (ACTION_DIM,), dtype=np.float32)
+        self._sim = None
+        self._mapper: ActionMapper | None = None
+        self._history: deque = deque(maxlen=HISTORY)
+        self._frames: dict[str, np.ndarray] = {}
+        self._steps = 0
+        self._clipped_total = 0
+
+    # ---- lazy simulator ---------------------------------------------------------------------------------
+    @property
+    def sim(self):
+        if self._sim is None:
+            from lerobot_index.envs.dex_sim import DexSim, SimConfig
+
+            self._sim = DexSim(
+                SimConfig(
+                    task=self.task_spec.name,
+                    hand=self.hand_name,
+                    control_freq=self.control_freq,
+                    cameras=tuple(self.cameras.items()),
+                    image_size=self.image_size,
+                    torso_yaw=self.torso[0],
+                    torso_pitch=self.torso[1],
+                )
+            )
+            self._mapper = ActionMapper.from_controller_config(self._sim.hand, self._sim.controller_config)
+        return self._sim
+
+    @property
+    def mapper(self) -> ActionMapper:
+        _ = self.sim
+        return self._mapper
+
+    # ---- gym API -------------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is None:
+            seed = int(self.np_random.integers(0, 2**31 - 1))
+        self.sim.reset(seed)
+        self.funnel.reset()
+        self._steps = 0
+        self._clipped_total = 0
+        self._history.clear()
+        raw = self.sim.observations()
+        obs = self._observation(raw, reset=True)
+        return obs, {"is_success": False, "seed": seed, "task": self.task}
+
+    def step(self, action):
+        # Validate before anything reaches MuJoCo: wrong shape / NaN / Inf raise ValueError.
+        action = ActionMapper.validate(np.asarray(action, dtype=np.float64).reshape(-1))
+        sim = self.sim
+        mapped = self.mapper.to_robosuite(action, sim.base_to_osc())
+        vec = sim.hold_vector()
+        vec[slice(*sim.split["right"])] = mapped.arm
+        vec[slice(*sim.split["right_gripper"])] = mapped.hand
+        raw = sim.step(vec)
+        self._steps += 1
+        self._clipped_total += mapped.clipped
+
+        success = sim.is_success()
+        distance = sim.reach_distance()
+        funnel = self.funnel.update(distance < REACH_TOLERANCE_M, sim.is_grasping(), success)
+        obs = self._observation(raw)
+        terminated = bool(success and self.terminate_on_success)
+        truncated = self._steps >= self._max_episode_steps
+        info = {
+            **funnel,
+            "task": self.task,
+            "reach_distance": distance,
+            "contacts": sim.hand_object_contacts(),
+            "eef_pos": obs["agent_pos"][:3].copy(),
+            "action_clipped": mapped.clipped,
+            "action_clipped_total": self._clipped_total,
+        }
+        if terminated or truncated:
+            info["episode_funnel"] = self.funnel.episode.to_dict()
+        return obs, float(success), terminated, truncated, info
+
+    def _observation(self, raw: dict, reset: bool = False) -> dict:
+        state = self.sim.state()
+        hand = state[6:12]
+        if reset:
+            self._history.extend([hand] * HISTORY)  # edge padding at the episode start
+        else:
+            self._history.append(hand)
+        obs = {"agent_pos": state, HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32)}
+        if self.cameras:
+            # robosuite renders OpenGL-style, bottom row first: flip to upright
+            self._frames = {
+                role: np.ascontiguousarray(raw[f"{cam}_image"][::-1]) for role, cam in self.cameras.items()
+            }
+            obs["pixels"] = dict(self._frames)
+        return obs
+
+    def render(self):
+        if "global" in self._frames:
+            return self._frames["global"]
+        return np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
+
+    def close(self):
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None

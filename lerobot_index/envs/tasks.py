@@ -1,0 +1,50 @@
+"""The paper's four tasks on the dexterous GR-1: what is grasped, what is said, how long, how the torso leans.
+
+Task object (what reach and grasp are measured against):
+- Lift: the cube. Stack: cubeA, the cube that is picked and stacked on cubeB. PickPlaceCan: the can.
+  NutAssemblyRound: the round nut; its reach point is the nut's handle site, where the hand takes it.
+Reachability: with the torso upright the right hand falls 13-17 cm short of the table centre, so the env
+leans and yaws the torso at reset and holds it there (waist pitch 0.85 rad, yaw 0.6 rad measured for Lift and
+Stack: the right shoulder roll sits at its limit when reaching toward the midline).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str
+    """Task id used in configs ("Lift") and robosuite env name."""
+    instruction: str
+    """Language instruction given to the policy (the dataset's `task` string)."""
+    object_name: str
+    """Name of the task object's MujocoObject in the robosuite model (its contact geoms define a grasp)."""
+    reach_site: str | None
+    """Site whose position is the reach target; None means the object's root body position."""
+    horizon: int
+    """Default episode length in control steps at 30 Hz."""
+    torso_yaw: float = 0.6
+    """Waist yaw (rad) set at reset and held."""
+    torso_pitch: float = 0.85
+    """Waist pitch, forward lean (rad), set at reset and held."""
+
+
+TASKS: dict[str, TaskSpec] = {
+    t.name: t
+    for t in (
+        TaskSpec("Lift", "lift the red cube", "cube", None, horizon=150),
+        TaskSpec("Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300),
+        TaskSpec("PickPlaceCan", "pick up the can and place it in its bin", "Can", None, horizon=400),
+        TaskSpec(
+            "NutAssemblyRound", "put the round nut on the round peg", "RoundNut", "RoundNut_handle_site", 400
+        ),
+    )
+}
+
+
+def get_task(name: str) -> TaskSpec:
+    if name not in TASKS:
+        raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
+    return TASKS[name]

@@ -1,0 +1,131 @@
+import numpy as np
+import pytest
+
+from lerobot_index.envs.gym_env import RobosuiteDexEnv
+from lerobot_index.envs.tasks import TASKS
+
+
+def _open_hand_action(env, dz=0.0):
+    action = np.zeros(12, dtype=np.float32)
+    action[2] = dz
+    action[6:] = env.sim.hand.joint_limits[:, 0]
+    return action
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = RobosuiteDexEnv(task="Lift", use_cameras=False, episode_length=12)
+    yield env
+    env.close()
+
+
+def _rollout(env, seed, steps=8):
+    obs, _ = env.reset(seed=seed)
+    states = [obs["agent_pos"]]
+    for t in range(steps):
+        obs, *_ = env.step(_open_hand_action(env, dz=0.01 if t < 4 else -0.01))
+        states.append(obs["agent_pos"])
+    return np.stack(states)
+
+
+def test_same_seed_and_actions_give_the_same_observations(env):
+    np.testing.assert_array_equal(_rollout(env, 7), _rollout(env, 7))
+
+
+def test_different_seeds_place_the_object_differently(env):
+    env.reset(seed=1)
+    a = env.sim.object_point()
+    env.reset(seed=2)
+    assert np.linalg.norm(a - env.sim.object_point()) > 1e-4
+
+
+def test_torso_is_leaned_at_reset_and_held(env):
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.sim.torso_qpos()[:2], [0.6, 0.85], atol=0.08)  # robosuite's init noise
+    for _ in range(10):
+        env.step(_open_hand_action(env))
+    np.testing.assert_allclose(env.sim.torso_qpos()[:2], [0.6, 0.85], atol=0.01)
+
+
+def test_right_hand_starts_clear_of_the_table(env):
+    env.reset(seed=0)
+    assert env.sim.fingertips_world()[:, 2].min() > 0.81  # table top at 0.80 m
+
+
+def test_upward_delta_action_moves_the_eef_up_in_the_base_frame(env):
+    obs, _ = env.reset(seed=0)
+    p0 = obs["agent_pos"][:3].copy()
+    for _ in range(6):
+        obs, *_ = env.step(_open_hand_action(env, dz=0.01))
+    moved = obs["agent_pos"][:3] - p0
+    # robosuite's delta OSC re-targets from the achieved pose each step, so it realises ~15 % of each delta
+    assert moved[2] > 0.005 and moved[2] > 3 * np.abs(moved[:2]).max()
+
+
+def test_hand_history_is_edge_padded_at_reset_then_shifts_oldest_first(env):
+    obs, _ = env.reset(seed=0)
+    hist = obs["hand_history"].reshape(3, 6)
+    np.testing.assert_array_equal(hist[0], hist[2])
+    np.testing.assert_array_equal(hist[2], obs["agent_pos"][6:])
+    prev = obs["agent_pos"][6:].copy()
+    obs, *_ = env.step(_open_hand_action(env))
+    hist = obs["hand_history"].reshape(3, 6)
+    np.testing.assert_array_equal(hist[1], prev)
+    np.testing.assert_array_equal(hist[2], obs["agent_pos"][6:])
+
+
+def test_nan_action_raises_before_reaching_mujoco(env):
+    env.reset(seed=0)
+    qpos = env.sim.env.sim.data.qpos.copy()
+    action = _open_hand_action(env)
+    action[1] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(action)
+    np.testing.assert_array_equal(env.sim.env.sim.data.qpos, qpos)
+
+
+def test_wrong_shape_action_raises(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(12,\)"):
+        env.step(np.zeros(7))
+
+
+def test_clipped_actions_are_counted_in_info(env):
+    env.reset(seed=0)
+    action = _open_hand_action(env, dz=0.5)
+    _, _, _, _, info = env.step(action)
+    assert info["action_clipped"] >= 1 and info["action_clipped_total"] == info["action_clipped"]
+
+
+def test_episode_truncates_at_its_length_and_reports_its_funnel(env):
+    env.reset(seed=0)
+    for t in range(12):
+        _, _, terminated, truncated, info = env.step(_open_hand_action(env))
+        assert truncated == (t == 11) and not terminated
+    assert set(info["episode_funnel"]) >= {"first_reach_step", "first_grasp_held_step", "first_success_step"}
+
+
+def test_info_reports_reach_distance_contacts_and_eef_position(env):
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(_open_hand_action(env))
+    assert info["reach_distance"] > 0.03 and not info["reach"]
+    assert info["contacts"] == 0 and not info["grasp"] and not info["is_success"]
+    assert info["eef_pos"].shape == (3,)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("hand", ["fdh6", "inspire"])
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_every_task_and_hand_resets_and_steps_with_rendering(task, hand):
+    env = RobosuiteDexEnv(task=task, hand=hand, image_size=64, episode_length=3)
+    try:
+        obs, _ = env.reset(seed=0)
+        assert obs["pixels"]["global"].shape == (64, 64, 3) and obs["pixels"]["wrist"].dtype == np.uint8
+        assert obs["pixels"]["global"].std() > 5  # a rendered scene, not a blank frame
+        for _ in range(3):
+            obs, _, _, truncated, _ = env.step(_open_hand_action(env))
+        assert truncated and np.isfinite(obs["agent_pos"]).all()
+        assert env.render().shape == (64, 64, 3)
+        assert env.task_description == TASKS[task].instruction
+    finally:
+        env.close()
