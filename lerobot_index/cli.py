@@ -47,6 +47,26 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
+
+    summary = evaluate_policy(
+        EvalSettings(
+            policy_path=Path(args.policy_path),
+            output_dir=Path(args.output_dir),
+            tasks=[t.strip() for t in args.tasks.split(",") if t.strip()],
+            hand=args.hand,
+            n_episodes=args.n_episodes,
+            seed=args.seed,
+            max_videos=args.max_videos,
+            episode_length=args.episode_length,
+            device=args.device,
+        )
+    )
+    print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
+    return 0
+
+
 def _cmd_hands(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -96,6 +116,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--high-percentile", type=float, default=DEFAULT_HIGH_PERCENTILE, help="d_max percentile"
     )
     ann.set_defaults(func=_cmd_annotate)
+
+    ev = sub.add_parser("eval", help="evaluate a LeRobot policy checkpoint with the reach/grasp/task funnel")
+    ev.add_argument("--policy-path", required=True, help="pretrained_model/ folder of a checkpoint")
+    ev.add_argument("--output-dir", required=True, help="episodes.json, funnel.json and videos go here")
+    ev.add_argument(
+        "--tasks", default="Lift", help="comma-separated: Lift,Stack,PickPlaceCan,NutAssemblyRound"
+    )
+    ev.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
+    ev.add_argument("--n-episodes", type=int, default=50, help="episodes per task (seeds seed..seed+n-1)")
+    ev.add_argument("--seed", type=int, default=1000, help="first episode seed")
+    ev.add_argument("--max-videos", type=int, default=10, help="episodes per task rendered to mp4")
+    ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
+    ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
+    ev.set_defaults(func=_cmd_eval)
 
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)

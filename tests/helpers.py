@@ -68,3 +68,38 @@ def make_hand_dataset(
         ds.save_episode()
     ds.finalize()
     return ds
+
+
+def make_act_checkpoint(directory: Path, image_size: int = 64) -> Path:
+    """A freshly initialised (untrained) LeRobot ACT on the robosuite_dex env's features, saved like
+    lerobot-train's `pretrained_model/`: the trivially constructed baseline the eval paths are tested with."""
+    from lerobot.configs.types import FeatureType
+    from lerobot.envs.utils import env_to_policy_features
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_index.envs.configs import RobosuiteDexEnvConfig
+
+    features = env_to_policy_features(RobosuiteDexEnvConfig(image_size=image_size))
+    config = ACTConfig(
+        device="cpu",
+        chunk_size=8,
+        n_action_steps=6,
+        dim_model=64,
+        dim_feedforward=128,
+        n_heads=2,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+        use_vae=False,
+        pretrained_backbone_weights=None,  # ImageNet weights live on an unreachable host
+        push_to_hub=False,
+    )
+    config.input_features = {k: f for k, f in features.items() if f.type is not FeatureType.ACTION}
+    config.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
+    policy = ACTPolicy(config)
+    pre, post = make_pre_post_processors(config, dataset_stats=None)
+    policy.save_pretrained(directory)
+    pre.save_pretrained(directory)
+    post.save_pretrained(directory)
+    return directory

@@ -77,6 +77,9 @@ class RobosuiteDexEnv(gym.Env):
         self._frames: dict[str, np.ndarray] = {}
         self._steps = 0
         self._clipped_total = 0
+        self._seed: int | None = None
+        self._episode_steps: list[dict] = []
+        self._finished: list[dict] = []
 
     # ---- lazy simulator ---------------------------------------------------------------------------------
     @property
@@ -109,6 +112,8 @@ class RobosuiteDexEnv(gym.Env):
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
         self.sim.reset(seed)
+        self._seed = seed
+        self._episode_steps = []
         self.funnel.reset()
         self._steps = 0
         self._clipped_total = 0
@@ -144,9 +149,35 @@ class RobosuiteDexEnv(gym.Env):
             "action_clipped": mapped.clipped,
             "action_clipped_total": self._clipped_total,
         }
+        self._episode_steps.append(
+            {
+                "step": self._steps - 1,
+                "reach_distance": round(distance, 5),
+                "contacts": info["contacts"],
+                "grasp": funnel["grasp"],
+                "is_success": funnel["is_success"],
+                "eef_pos": [round(float(x), 5) for x in info["eef_pos"]],
+                "action_clipped": mapped.clipped,
+            }
+        )
         if terminated or truncated:
             info["episode_funnel"] = self.funnel.episode.to_dict()
+            # Kept past the vector env's autoreset, for evaluation loops that want every step.
+            self._finished.append(
+                {
+                    "seed": self._seed,
+                    "task": self.task,
+                    "funnel": info["episode_funnel"],
+                    "steps": self._episode_steps,
+                }
+            )
         return obs, float(success), terminated, truncated, info
+
+    def pop_finished_episodes(self) -> list[dict]:
+        """Per-step records (reach distance, contacts, grasp, EEF position, ...) of the episodes finished
+        since the last call, with their seed and funnel events. Survives gymnasium's autoreset."""
+        finished, self._finished = self._finished, []
+        return finished
 
     def _observation(self, raw: dict, reset: bool = False) -> dict:
         state = self.sim.state()

@@ -1,0 +1,169 @@
+"""`lerobot-index eval`: any LeRobot policy checkpoint on the robosuite_dex tasks, with the funnel record.
+
+LeRobot's `eval_info.json` keeps only success. This runs LeRobot's own `rollout()` (same processors, same
+policy calls as `lerobot-eval`) one seeded episode at a time and keeps everything: per-episode seed, first
+reach / grasp-held / success step, per-step contacts, grasp-point distance and EEF position, the policy's
+γ̂ chunks where it exposes them (`policy.last_gamma_chunk`), pooled integer counts and the funnel rates.
+InDex, ACT and Diffusion Policy checkpoints all go through this one path.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from lerobot_index.envs.funnel import pooled_funnel
+
+logger = logging.getLogger(__name__)
+GAMMA_ATTR = "last_gamma_chunk"
+
+
+@dataclass
+class EvalSettings:
+    policy_path: Path
+    """A `pretrained_model/` folder written by lerobot-train (or `save_pretrained`)."""
+    output_dir: Path
+    tasks: list[str] = field(default_factory=lambda: ["Lift"])
+    hand: str = "fdh6"
+    n_episodes: int = 50
+    """Episodes per task; episode i of every task uses seed `seed + i`."""
+    seed: int = 1000
+    max_videos: int = 10
+    """Episodes per task rendered to mp4 (LeRobot's usual eval videos)."""
+    episode_length: int | None = None
+    """None = the task's default horizon."""
+    device: str | None = None
+    """None = the checkpoint's device if available, else CPU."""
+    env_overrides: dict = field(default_factory=dict)
+    """Extra RobosuiteDexEnvConfig fields (e.g. torso_pitch)."""
+
+
+def _image_size(policy_cfg) -> int:
+    for key, feature in policy_cfg.input_features.items():
+        if key.startswith("observation.images."):
+            return int(feature.shape[-1])
+    return 128
+
+
+def _gamma_recorder(records: list):
+    """`predicted_latents_callback` for rollout(): stores each newly computed γ̂ chunk with its step."""
+    state = {"step": 0, "last": None}
+
+    def callback(policy) -> None:
+        chunk = getattr(policy, GAMMA_ATTR, None)
+        if chunk is not None and chunk is not state["last"]:
+            state["last"] = chunk
+            values = chunk.detach().float().cpu().reshape(chunk.shape[0], -1)[0]
+            records.append({"step": state["step"], "gamma_hat": [round(float(v), 5) for v in values]})
+        state["step"] += 1
+
+    return callback
+
+
+def evaluate_policy(settings: EvalSettings) -> dict:
+    """Run the evaluation; writes `episodes.json`, `funnel.json` and videos under `settings.output_dir`."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+    from lerobot.scripts.lerobot_eval import rollout
+    from lerobot.utils.io_utils import write_video
+
+    import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
+    from lerobot_index.envs.configs import RobosuiteDexEnvConfig
+
+    out = Path(settings.output_dir)
+    (out / "videos").mkdir(parents=True, exist_ok=True)
+    path = Path(settings.policy_path).resolve()
+    policy_cfg = PreTrainedConfig.from_pretrained(path)
+    policy_cfg.pretrained_path = path
+    policy_cfg.device = settings.device or ("cuda" if torch.cuda.is_available() else "cpu")
+
+    episodes: list[dict] = []
+    policy = preprocessor = postprocessor = None
+    for task in settings.tasks:
+        env_cfg = RobosuiteDexEnvConfig(
+            task=task,
+            hand=settings.hand,
+            image_size=_image_size(policy_cfg),
+            episode_length=settings.episode_length,
+            **settings.env_overrides,
+        )
+        if policy is None:
+            policy = make_policy(policy_cfg, env_cfg=env_cfg)
+            policy.eval()
+            preprocessor, postprocessor = make_pre_post_processors(
+                policy_cfg,
+                pretrained_path=str(path),
+                preprocessor_overrides={
+                    "device_processor": {"device": str(policy.config.device)},
+                    "rename_observations_processor": {"rename_map": {}},
+                },
+            )
+        env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
+        vec = env_cfg.create_envs(n_envs=1, use_async_envs=False)[env_cfg.type][0]
+        try:
+            for i in tqdm(range(settings.n_episodes), desc=f"eval {task}"):
+                seed = settings.seed + i
+                frames: list[np.ndarray] = []
+                gammas: list[dict] = []
+                want_video = i < settings.max_videos
+
+                def render(env, frames=frames, want_video=want_video):
+                    if want_video:
+                        frames.append(env.envs[0].render())
+
+                autocast = (
+                    torch.autocast(device_type=policy.config.device) if policy_cfg.use_amp else nullcontext()
+                )
+                with torch.no_grad(), autocast:
+                    rollout(
+                        vec,
+                        policy,
+                        env_preprocessor=env_pre,
+                        env_postprocessor=env_post,
+                        preprocessor=preprocessor,
+                        postprocessor=postprocessor,
+                        seeds=[seed],
+                        render_callback=render,
+                        predicted_latents_callback=_gamma_recorder(gammas),
+                    )
+                finished = vec.call("pop_finished_episodes")[0]
+                if len(finished) != 1:
+                    raise RuntimeError(
+                        f"{task} seed {seed}: expected one finished episode, got {len(finished)}"
+                    )
+                record = {**finished[0], "episode": i, "gamma_chunks": gammas}
+                if want_video and frames:
+                    video = out / "videos" / task / f"eval_episode_{i}.mp4"
+                    video.parent.mkdir(parents=True, exist_ok=True)
+                    write_video(video, np.stack(frames[:-1] if len(frames) > 1 else frames), fps=env_cfg.fps)
+                    record["video"] = str(video.relative_to(out))
+                episodes.append(record)
+        finally:
+            vec.close()
+
+    summary = summarize(episodes, settings.tasks)
+    summary["settings"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(settings).items()}
+    summary["policy_type"] = policy_cfg.type
+    (out / "episodes.json").write_text(json.dumps(episodes) + "\n")
+    (out / "funnel.json").write_text(json.dumps(summary, indent=2) + "\n")
+    logger.info("eval written to %s", out)
+    return summary
+
+
+def summarize(episodes: list[dict], tasks: list[str]) -> dict:
+    """Funnel per task and pooled over all tasks, from integer counts (see `pooled_funnel`)."""
+    per_task = {t: pooled_funnel([e["funnel"] for e in episodes if e["task"] == t]) for t in tasks}
+    per_task_seeds = {t: [e["seed"] for e in episodes if e["task"] == t] for t in tasks}
+    return {
+        "per_task": per_task,
+        "pooled": pooled_funnel([e["funnel"] for e in episodes]),
+        "seeds": per_task_seeds,
+    }
