@@ -38,6 +38,8 @@ class RobosuiteDexEnvConfig(EnvConfig):
     """robosuite camera behind `observation.images.global`."""
     wrist_camera: str = DEFAULT_CAMERAS["wrist"]
     """robosuite camera behind `observation.images.wrist`."""
+    fast_render: bool = True
+    """Render without shadows, reflections and skybox: 2x faster on CPU (converters render the same way)."""
     terminate_on_success: bool = True
     """End the episode at the first step the task succeeds."""
     grasp_hold_steps: int = 30
@@ -84,6 +86,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "control_freq": self.fps,
             "global_camera": self.global_camera,
             "wrist_camera": self.wrist_camera,
+            "fast_render": self.fast_render,
             "terminate_on_success": self.terminate_on_success,
             "grasp_hold_steps": self.grasp_hold_steps,
             "torso_yaw": self.torso_yaw,

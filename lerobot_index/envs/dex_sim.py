@@ -56,6 +56,8 @@ class SimConfig:
     cameras: tuple[tuple[str, str], ...] = ()
     """(role, robosuite camera name) pairs to render; empty = no rendering (fast, for experts)."""
     image_size: int = 128
+    fast_render: bool = True
+    """Turn off shadows, reflections and the skybox offscreen: ~2x faster renders on CPU, same scene."""
     torso_yaw: float | None = None
     """None = the task's default."""
     torso_pitch: float | None = None
@@ -174,6 +176,20 @@ class DexSim:
             self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
         self.env.reset()
         self._bind()
+        self._apply_render_flags()
+
+    def _apply_render_flags(self) -> None:
+        ctx = getattr(self.env.sim, "_render_context_offscreen", None)
+        if ctx is None or not self.config.fast_render:
+            return
+        import mujoco
+
+        for flag in (
+            mujoco.mjtRndFlag.mjRND_SHADOW,
+            mujoco.mjtRndFlag.mjRND_REFLECTION,
+            mujoco.mjtRndFlag.mjRND_SKYBOX,
+        ):
+            ctx.scn.flags[flag] = 0
 
     def observations(self) -> dict:
         """robosuite's observation dict after the current state (renders cameras if configured)."""

@@ -37,9 +37,10 @@ class RobosuiteDexEnv(gym.Env):
         image_size: int = 128,
         episode_length: int | None = None,
         control_freq: int = 30,
-        global_camera: str = DEFAULT_CAMERAS["global"],
-        wrist_camera: str = DEFAULT_CAMERAS["wrist"],
+        global_camera: str | None = DEFAULT_CAMERAS["global"],
+        wrist_camera: str | None = DEFAULT_CAMERAS["wrist"],
         use_cameras: bool = True,
+        fast_render: bool = True,
         terminate_on_success: bool = True,
         grasp_hold_steps: int = GRASP_HOLD_STEPS,
         torso_yaw: float | None = None,
@@ -51,7 +52,9 @@ class RobosuiteDexEnv(gym.Env):
         self.hand_name = hand
         self.image_size = image_size
         self.control_freq = control_freq
-        self.cameras = {"global": global_camera, "wrist": wrist_camera} if use_cameras else {}
+        cameras = {"global": global_camera, "wrist": wrist_camera}
+        self.cameras = {role: cam for role, cam in cameras.items() if cam} if use_cameras else {}
+        self.fast_render = fast_render
         self.terminate_on_success = terminate_on_success
         self.torso = (torso_yaw, torso_pitch)
         self.render_mode = render_mode
@@ -94,6 +97,7 @@ class RobosuiteDexEnv(gym.Env):
                     control_freq=self.control_freq,
                     cameras=tuple(self.cameras.items()),
                     image_size=self.image_size,
+                    fast_render=self.fast_render,
                     torso_yaw=self.torso[0],
                     torso_pitch=self.torso[1],
                 )
