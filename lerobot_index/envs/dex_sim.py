@@ -44,8 +44,15 @@ RIGHT_ARM_JOINTS = tuple(
         "wrist_pitch",
     )
 )
-RIGHT_ARM_READY = (0.26, -0.07, 0.02, -1.87, -0.04, 0.06, -0.17)
-"""Right-arm reset pose under the leaned torso (rad), measured; robosuite adds its init noise on top."""
+RIGHT_ARM_READY = (-0.463, -0.217, -0.022, -1.62, 1.55, -0.345, 0.771)
+"""Right-arm reset pose under the leaned torso (rad), measured: palm down, fingers forward, the grip site
+about 12 cm above the table in front of the robot; robosuite adds its init noise on top."""
+PALM_DOWN = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+"""Reference EEF orientation in the base frame: palm down (grip-site z = -z), fingers forward (+x).
+
+`observation.state`'s rotation is the rotation vector of R_eef @ PALM_DOWN^T, i.e. the rotation that takes
+this reference to the current orientation. Working poses sit near the reference, far from the axis-angle
+flip at pi that the absolute orientation (~178 degrees from the base frame) would sit right next to."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +63,9 @@ class SimConfig:
     cameras: tuple[tuple[str, str], ...] = ()
     """(role, robosuite camera name) pairs to render; empty = no rendering (fast, for experts)."""
     image_size: int = 128
+    model_seed: int | None = 0
+    """robosuite's env seed at construction, where it draws e.g. the Lift cube's size: fixed, so every env
+    instance builds the same scene (episodes are reseeded at each reset)."""
     fast_render: bool = True
     """Turn off shadows, reflections and the skybox offscreen: ~2x faster renders on CPU, same scene."""
     torso_yaw: float | None = None
@@ -108,6 +118,8 @@ class DexSim:
         )
         if not camera_names:
             self.env_kwargs.pop("camera_names")
+        if config.model_seed is not None:
+            self.env_kwargs["seed"] = config.model_seed
         self.env = suite.make(self.task.name, **self.env_kwargs)
         self._bind()
         self._set_reset_pose()
@@ -158,8 +170,8 @@ class DexSim:
         """Make robosuite's own reset (init_qpos + its init noise) start leaned, with the right hand clear.
 
         Leaning the upright reset pose by 0.85 rad pushes the right fingers 5 cm into the table (measured),
-        so the right arm starts from `RIGHT_ARM_READY` instead: the pose the arm settles in when the lean is
-        held and the hand is raised off the table (fingertips 2-3 cm above it in Lift).
+        so the right arm starts from `RIGHT_ARM_READY` instead, palm down above the table; it is also the
+        posture OSC's nullspace term pulls toward, which keeps the arm out of self-collision on the reach.
         """
         joints = list(self.robot.robot_joints)
         init = np.array(self.robot.init_qpos, dtype=np.float64)
@@ -226,11 +238,13 @@ class DexSim:
         return self.env.sim.data.qpos[self.hand_qpos_adr].copy()
 
     def state(self) -> np.ndarray:
-        """The contract's 12-D `observation.state`: [eef_pos (m), eef_axis_angle (rad), q_hand (rad)]."""
+        """The contract's 12-D `observation.state`: [eef_pos (m), eef_rotvec (rad), q_hand (rad)].
+
+        Position and rotation in the base frame; the rotation relative to `PALM_DOWN` (see there).
+        """
         pos, rot = self.eef_pose_base()
-        return np.concatenate([pos, Rotation.from_matrix(rot).as_rotvec(), self.hand_qpos()]).astype(
-            np.float32
-        )
+        rotvec = Rotation.from_matrix(rot @ PALM_DOWN.T).as_rotvec()
+        return np.concatenate([pos, rotvec, self.hand_qpos()]).astype(np.float32)
 
     def torso_qpos(self) -> np.ndarray:
         return self.env.sim.data.qpos[self.torso_qpos_adr].copy()

@@ -83,6 +83,7 @@ class RobosuiteDexEnv(gym.Env):
         self._seed: int | None = None
         self._episode_steps: list[dict] = []
         self._finished: list[dict] = []
+        self.last_robosuite_action: np.ndarray | None = None
 
     # ---- lazy simulator ---------------------------------------------------------------------------------
     @property
@@ -134,6 +135,7 @@ class RobosuiteDexEnv(gym.Env):
         vec = sim.hold_vector()
         vec[slice(*sim.split["right"])] = mapped.arm
         vec[slice(*sim.split["right_gripper"])] = mapped.hand
+        self.last_robosuite_action = vec  # what env.step received: the recorders store it
         raw = sim.step(vec)
         self._steps += 1
         self._clipped_total += mapped.clipped

@@ -1,0 +1,224 @@
+"""Scripted top-pinch experts (GR-1 + dexterous hand), driving the env through its 12-D physical action.
+
+Palm down (`PALM_DOWN` tilted a few degrees), fingers forward, thumb under the palm. Phases:
+pre (above the grasp point, hand pre-shaped) -> descend -> close (pre-shape -> grasp pose along a sampled
+profile) -> lift, and for Stack: move over cubeB -> lower -> release -> retreat. Every episode samples its
+own approach offsets, speed, tilt, pre-shape, grasp pose and closing timing (`PinchParams.sample`), so the
+demonstrations vary like a person's would, and the hand's closing timing is what γ measures.
+Origin of the recipe: `shared/notes/gr1-scripted-expert.md` (measured at 20 Hz), re-tuned at 30 Hz.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.envs.dex_sim import PALM_DOWN, DexSim
+from lerobot_index.experts.hand_profiles import PROFILES, closing, hand_pose
+from lerobot_index.experts.servo import PoseServo
+
+
+@dataclass
+class PinchParams:
+    """One episode's style. Offsets are in the base frame, relative to the task object's reach point."""
+
+    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.07)
+    pre_height: float = 0.06
+    approach_detour: tuple[float, float] = (0.0, 0.0)
+    """Lateral offset (x, y) of the pre-grasp point: the approach path differs, the grasp does not."""
+    max_step: float = 0.03
+    tilt_deg: float = -8.5
+    """Rotation of the palm-down orientation about the base x axis."""
+    pre_fingers: float = -1.0
+    pre_thumb: float = 0.5
+    grasp_fingers: float = 0.1
+    grasp_thumb: float = 0.5
+    close_delay: int = 0
+    """Control steps between reaching the grasp point and starting to close."""
+    close_steps: int = 20
+    profile: str = "linear"
+    settle_steps: int = 8
+    """Steps holding the grasp before lifting."""
+    lift_height: float = 0.15
+    hold_after_success: int = 6
+    # Stack only
+    place_height: float = 0.04
+    """cubeA centre above cubeB centre when released (contact at 0.045: a slight press)."""
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator) -> PinchParams:
+        return cls(
+            grasp_offset=(rng.uniform(-0.114, -0.106), rng.uniform(-0.004, 0.004), rng.uniform(0.065, 0.075)),
+            pre_height=rng.uniform(0.05, 0.07),
+            approach_detour=(rng.uniform(-0.03, 0.01), rng.uniform(-0.03, 0.03)),
+            max_step=rng.uniform(0.022, 0.035),
+            tilt_deg=rng.uniform(-11.0, -6.0),
+            pre_fingers=rng.uniform(-1.0, -0.8),
+            pre_thumb=rng.uniform(0.9, 1.0),
+            grasp_fingers=rng.uniform(0.6, 0.75),
+            grasp_thumb=rng.uniform(0.95, 1.0),
+            close_delay=int(rng.integers(0, 6)),
+            close_steps=int(rng.integers(12, 30)),
+            profile=str(rng.choice(sorted(PROFILES))),
+            settle_steps=int(rng.integers(6, 12)),
+            lift_height=rng.uniform(0.12, 0.17),
+            hold_after_success=int(rng.integers(4, 9)),
+        )
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class TopPinchExpert:
+    """Lift: pre -> descend -> close -> lift. Subclasses append phases after the lift."""
+
+    phase_caps: ClassVar[dict[str, int]] = {
+        "pre": 150,
+        "descend": 60,
+        "close_wait": 60,
+        "settle": 60,
+        "lift": 90,
+    }
+
+    def __init__(self, sim: DexSim, params: PinchParams):
+        self.sim = sim
+        self.p = params
+        self.servo = PoseServo(max_step=params.max_step)
+        self.target_rot = Rotation.from_euler("x", params.tilt_deg, degrees=True).as_matrix() @ PALM_DOWN
+        self.pre_shape = hand_pose(params.pre_fingers, params.pre_thumb)
+        self.grasp_pose = hand_pose(params.grasp_fingers, params.grasp_thumb)
+        self.phase = "pre"
+        self.t_phase = 0
+        self.steps = 0
+        self.first_success: int | None = None
+        self.anchor = self.object_base()
+        self.done = False
+
+    # ---- geometry in the base frame -----------------------------------------------------------------
+    def to_base(self, world: np.ndarray) -> np.ndarray:
+        t, r = self.sim.base_pose()
+        return r.T @ (world - t)
+
+    def object_base(self) -> np.ndarray:
+        return self.to_base(self.sim.object_point())
+
+    def grasp_target(self) -> np.ndarray:
+        return self.anchor + np.asarray(self.p.grasp_offset)
+
+    # ---- phase machine ------------------------------------------------------------------------------
+    def goto(self, phase: str) -> None:
+        self.phase, self.t_phase = phase, 0
+        self.servo.reset_integral()
+
+    def plan(self, dist: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """(target position, hand action) of the current phase; advances phases. `dist`: last error."""
+        p, phase = self.p, self.phase
+        if phase == "pre":
+            self.anchor = self.object_base()  # follow the object until the descent; then never chase it
+        g = self.grasp_target()
+        if phase == "pre":
+            target = g + np.array([*p.approach_detour, p.pre_height])
+            if dist is not None and dist < 0.02 and self.t_phase > 3:
+                self.goto("descend")
+            return target, self.pre_shape
+        if phase == "descend":
+            if dist is not None and dist < 0.01 and self.t_phase > 3:
+                self.goto("close_wait")
+            return g, self.pre_shape
+        if phase == "close_wait":
+            progress = (self.t_phase - p.close_delay) / p.close_steps
+            if progress >= 1.0:
+                self.goto("settle")
+            return g, closing(self.pre_shape, self.grasp_pose, progress, p.profile)
+        if phase == "settle":
+            if self.t_phase >= p.settle_steps:
+                self.goto("lift")
+            return g, self.grasp_pose
+        return self.after_grasp(g)
+
+    def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.first_success is not None and self.steps - self.first_success >= self.p.hold_after_success:
+            self.done = True
+        return g + np.array([0.0, 0.0, self.p.lift_height]), self.grasp_pose
+
+    def act(self) -> np.ndarray:
+        """The 12-D physical action for this control step."""
+        pos, rot = self.sim.eef_pose_base()
+        target, hand = self.plan(getattr(self, "_dist", None))
+        if self.t_phase > self.phase_caps.get(self.phase, 10_000):
+            self._advance_on_timeout()
+        eef, self._dist = self.servo.command(pos, rot, target, self.target_rot)
+        self.t_phase += 1
+        self.steps += 1
+        return np.concatenate([eef, self.sim.hand.normalized_to_joints(hand)])
+
+    def _advance_on_timeout(self) -> None:
+        order = ["pre", "descend", "close_wait", "settle", "lift"]
+        if self.phase in order[:-1]:
+            self.goto(order[order.index(self.phase) + 1])
+
+    def observe(self, success: bool) -> None:
+        """Tell the expert the task's success after the step it commanded."""
+        if success and self.first_success is None:
+            self.first_success = self.steps
+
+
+class StackExpert(TopPinchExpert):
+    """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own."""
+
+    phase_caps: ClassVar[dict[str, int]] = {
+        **TopPinchExpert.phase_caps,
+        "lift": 60,
+        "move": 120,
+        "lower": 60,
+        "release": 40,
+        "retreat": 60,
+    }
+
+    def cube_b(self) -> np.ndarray:
+        data = self.sim.env.sim.data
+        return self.to_base(data.xpos[self.sim.env.sim.model.body_name2id(self.sim.env.cubeB.root_body)])
+
+    def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, phase = self.p, self.phase
+        if phase == "lift":
+            target = g + np.array([0.0, 0.0, p.lift_height])
+            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+                # the cube's actual place in the hand, not the nominal one
+                self.in_hand = self.sim.eef_pose_base()[0] - self.object_base()
+                self.goto("move")
+            return target, self.grasp_pose
+        if not hasattr(self, "in_hand"):
+            self.in_hand = self.sim.eef_pose_base()[0] - self.object_base()
+        above_b = self.cube_b() + self.in_hand
+        if phase == "move":
+            if self._dist < 0.015 and self.t_phase > 3:
+                self.goto("lower")
+            return above_b + np.array([0.0, 0.0, 0.09]), self.grasp_pose
+        if phase == "lower":
+            if self._dist < 0.008 and self.t_phase > 3:
+                self.goto("release")
+            return above_b + np.array([0.0, 0.0, p.place_height]), self.grasp_pose
+        if phase == "release":
+            if self.t_phase >= 25:
+                self.goto("retreat")
+                self.retreat_from = self.sim.eef_pose_base()[0]
+            return above_b + np.array([0.0, 0.0, p.place_height]), self.pre_shape
+        # retreat: back off (the thumb sits under the palm, behind cubeA), then up
+        back = np.array([-0.06, 0.0, 0.02]) if self.t_phase < 22 else np.array([-0.06, 0.0, 0.12])
+        if self.t_phase >= 45:
+            self.done = True
+        return self.retreat_from + back, self.pre_shape
+
+    def _advance_on_timeout(self) -> None:
+        order = ["pre", "descend", "close_wait", "settle", "lift", "move", "lower", "release", "retreat"]
+        if self.phase == "retreat":
+            self.done = True
+        elif self.phase in order:
+            nxt = order[order.index(self.phase) + 1]
+            if nxt == "retreat":
+                self.retreat_from = self.sim.eef_pose_base()[0]
+            self.goto(nxt)
