@@ -34,7 +34,7 @@ class TaskSpec:
 TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in (
-        TaskSpec("Lift", "lift the red cube", "cube", None, horizon=150),
+        TaskSpec("Lift", "lift the red cube", "cube", None, horizon=200),
         TaskSpec("Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300),
         TaskSpec("PickPlaceCan", "pick up the can and place it in its bin", "Can", None, horizon=400),
         TaskSpec(

@@ -25,7 +25,7 @@ from lerobot_index.experts.servo import PoseServo
 class PinchParams:
     """One episode's style. Offsets are in the base frame, relative to the task object's reach point."""
 
-    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.07)
+    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.06)
     pre_height: float = 0.06
     approach_detour: tuple[float, float] = (0.0, 0.0)
     """Lateral offset (x, y) of the pre-grasp point: the approach path differs, the grasp does not."""
@@ -51,9 +51,9 @@ class PinchParams:
     @classmethod
     def sample(cls, rng: np.random.Generator) -> PinchParams:
         return cls(
-            grasp_offset=(rng.uniform(-0.114, -0.106), rng.uniform(-0.004, 0.004), rng.uniform(0.065, 0.075)),
+            grasp_offset=(rng.uniform(-0.113, -0.107), rng.uniform(-0.003, 0.003), rng.uniform(0.057, 0.063)),
             pre_height=rng.uniform(0.05, 0.07),
-            approach_detour=(rng.uniform(-0.03, 0.01), rng.uniform(-0.03, 0.03)),
+            approach_detour=(rng.uniform(-0.015, 0.005), rng.uniform(-0.015, 0.015)),
             max_step=rng.uniform(0.022, 0.035),
             tilt_deg=rng.uniform(-11.0, -6.0),
             pre_fingers=rng.uniform(-1.0, -0.8),
@@ -94,6 +94,8 @@ class TopPinchExpert:
         self.t_phase = 0
         self.steps = 0
         self.first_success: int | None = None
+        self.retries = 0
+        self.max_retries = 2
         self.anchor = self.object_base()
         self.done = False
 
@@ -142,7 +144,21 @@ class TopPinchExpert:
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.first_success is not None and self.steps - self.first_success >= self.p.hold_after_success:
             self.done = True
+        if self.lost_grasp():
+            return self.regrasp()
         return g + np.array([0.0, 0.0, self.p.lift_height]), self.grasp_pose
+
+    def lost_grasp(self) -> bool:
+        """The hand is well on its way up but the object stayed behind: it slipped, or was never held."""
+        lifted = self.object_base()[2] - self.anchor[2]
+        return self.t_phase > 12 and lifted < 0.01 and self.retries < self.max_retries
+
+    def regrasp(self) -> tuple[np.ndarray, np.ndarray]:
+        """Open and go around again from above the object's new place, as a person would."""
+        self.retries += 1
+        self.goto("pre")
+        self.anchor = self.object_base()
+        return self.grasp_target() + np.array([0.0, 0.0, self.p.pre_height]), self.pre_shape
 
     def act(self) -> np.ndarray:
         """The 12-D physical action for this control step."""
@@ -184,6 +200,8 @@ class StackExpert(TopPinchExpert):
 
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
+        if phase == "lift" and self.lost_grasp():
+            return self.regrasp()
         if phase == "lift":
             target = g + np.array([0.0, 0.0, p.lift_height])
             if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
