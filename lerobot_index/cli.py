@@ -67,6 +67,14 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_collect(args: argparse.Namespace) -> int:
+    from lerobot_index.experts.collect import collect
+
+    summary = collect(args.task, args.hand, args.episodes, args.out, seed=args.seed, workers=args.workers)
+    print(json.dumps(summary, indent=2))
+    return 0 if summary["demos"] >= args.episodes else 1
+
+
 def _cmd_hands(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -116,6 +124,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--high-percentile", type=float, default=DEFAULT_HIGH_PERCENTILE, help="d_max percentile"
     )
     ann.set_defaults(func=_cmd_annotate)
+
+    col = sub.add_parser("collect", help="scripted expert demonstrations into a robosuite demo.hdf5")
+    col.add_argument("--task", default="Lift", help="Lift or Stack")
+    col.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
+    col.add_argument("--episodes", type=int, default=50, help="successful demos wanted in the file")
+    col.add_argument("--out", required=True, help="demo.hdf5 path; an existing file is appended to (resume)")
+    col.add_argument("--seed", type=int, default=0, help="first episode seed")
+    col.add_argument("--workers", type=int, default=1, help="parallel processes")
+    col.set_defaults(func=_cmd_collect)
 
     ev = sub.add_parser("eval", help="evaluate a LeRobot policy checkpoint with the reach/grasp/task funnel")
     ev.add_argument("--policy-path", required=True, help="pretrained_model/ folder of a checkpoint")

@@ -1,0 +1,54 @@
+"""Replaying a robosuite demo.hdf5 the way robosuite's own `playback_demonstrations_from_hdf5.py` does.
+
+`env_from_file` rebuilds the env from the file's `env_info` alone; `start_demo` loads a demo's MJCF and
+first state; `replay_actions` then steps the recorded actions open-loop.
+"""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+
+
+def env_from_file(f: h5py.File, **render_kwargs):
+    """`suite.make(**env_info)` with the player's rendering options (no rendering by default)."""
+    import robosuite as suite
+
+    info = json.loads(f["data"].attrs["env_info"])
+    kwargs = {
+        "has_renderer": False,
+        "has_offscreen_renderer": False,
+        "use_camera_obs": False,
+        **render_kwargs,
+    }
+    return suite.make(**{**info, **kwargs})
+
+
+def start_demo(env, demo: h5py.Group) -> None:
+    """reset -> reset_from_xml_string(model_file) -> sim.reset -> set the first recorded state."""
+    env.reset()
+    env.reset_from_xml_string(demo.attrs["model_file"])
+    env.sim.reset()
+    env.sim.set_state_from_flattened(demo["states"][0])
+    env.sim.forward()
+    # robosuite caches each controller's joint state: refresh it from the state just set, or the first
+    # replayed step is computed from the pre-reset pose.
+    for robot in env.robots:
+        for part in robot.composite_controller.part_controllers.values():
+            part.update(force=True)
+        robot.composite_controller.update_state()
+        robot.composite_controller.reset()
+
+
+def replay_actions(env, demo: h5py.Group) -> tuple[np.ndarray, bool]:
+    """Step the recorded actions from the first state; (max |state error| per step, success at the end)."""
+    states = demo["states"][()]
+    actions = demo["actions"][()]
+    start_demo(env, demo)
+    errors = np.zeros(len(actions))
+    for t, action in enumerate(actions):
+        errors[t] = np.abs(env.sim.get_state().flatten() - states[t]).max()
+        env.step(action)
+    return errors, bool(env._check_success())

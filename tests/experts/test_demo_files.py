@@ -1,0 +1,99 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from lerobot_index.experts.collect import collect
+from lerobot_index.experts.demo_hdf5 import COMPLETE_MARK
+from lerobot_index.experts.replay import env_from_file, replay_actions
+
+CLI = Path(sys.executable).with_name("lerobot-index")
+
+
+@pytest.fixture(scope="module")
+def lift_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "lift.hdf5"
+    summary = collect("Lift", "fdh6", episodes=2, out=path, seed=0, progress=False)
+    assert summary["demos"] == 2
+    return path
+
+
+def test_file_mirrors_robosuites_collector_schema(lift_file):
+    with h5py.File(lift_file) as f:
+        data = f["data"]
+        assert {"date", "time", "repository_version", "env", "env_info"} <= set(data.attrs)
+        info = json.loads(data.attrs["env_info"])
+        assert info["env_name"] == data.attrs["env"] == "Lift" and info["robots"] == "GR1FixedLowerBody"
+        assert (
+            info["controller_configs"]["body_parts"]["right"]["type"] == "OSC_POSE"
+            and info["control_freq"] == 30
+        )
+        assert sorted(data) == ["demo_1", "demo_2"]  # 1-based, contiguous
+        for name in data:
+            demo = data[name]
+            assert demo.attrs["model_file"].lstrip().startswith("<mujoco")
+            states, actions = demo["states"], demo["actions"]
+            assert states.dtype == actions.dtype == np.float64
+            assert len(states) == len(actions) and actions.shape[1] == 30 and states.ndim == 2
+            assert np.isfinite(states[()]).all() and np.abs(actions[()]).max() <= 1.0
+
+
+def test_replaying_the_recorded_actions_reproduces_states_and_success(lift_file):
+    with h5py.File(lift_file) as f:
+        env = env_from_file(f)
+        for name in f["data"]:
+            errors, success = replay_actions(env, f["data"][name])
+            assert errors[0] == 0.0  # the first state is set exactly
+            assert success
+            # open-loop action replay drifts (MuJoCo's solver warm start is not in the flattened state)
+            assert np.median(errors) < 1.0
+        env.close()
+
+
+def test_resuming_adds_only_new_seeds(lift_file, tmp_path):
+    path = tmp_path / "lift.hdf5"
+    path.write_bytes(lift_file.read_bytes())
+    with h5py.File(path, "a") as f:  # a demo whose write was interrupted: no completion mark
+        f["data"].create_group("demo_3").create_dataset("states", data=np.zeros((2, 3)))
+    with h5py.File(path) as f:
+        before = {
+            int(f["data"][n].attrs["index_seed"]) for n in f["data"] if COMPLETE_MARK in f["data"][n].attrs
+        }
+    collect("Lift", "fdh6", episodes=3, out=path, seed=0, progress=False)
+    with h5py.File(path) as f:
+        seeds = [int(f["data"][n].attrs["index_seed"]) for n in sorted(f["data"])]
+        assert sorted(f["data"]) == ["demo_1", "demo_2", "demo_3"]
+        assert len(set(seeds)) == 3 and before <= set(seeds)
+        attempted = set(f["data"].attrs["index_attempted_seeds"].tolist())
+        assert set(seeds) <= attempted and f["data"].attrs["index_successes"] == 3
+
+
+@pytest.mark.slow
+def test_a_killed_collection_resumes_without_duplicates_or_losses(tmp_path):
+    path = tmp_path / "lift.hdf5"
+    cmd = [str(CLI), "collect", "--task", "Lift", "--episodes", "3", "--out", str(path), "--seed", "10"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ})
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        time.sleep(0.5)
+        try:
+            with h5py.File(path, "r", locking=False) as f:
+                if sum(COMPLETE_MARK in f["data"][n].attrs for n in f["data"]) >= 1:
+                    break
+        except (OSError, KeyError):
+            continue
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert subprocess.run(cmd, capture_output=True, timeout=600).returncode == 0
+    with h5py.File(path) as f:
+        seeds = [int(f["data"][n].attrs["index_seed"]) for n in sorted(f["data"])]
+        assert sorted(f["data"]) == ["demo_1", "demo_2", "demo_3"] and len(set(seeds)) == 3
+        attempted = sorted(f["data"].attrs["index_attempted_seeds"].tolist())
+        assert attempted == list(range(10, 10 + len(attempted)))  # nothing skipped, nothing twice
