@@ -52,13 +52,13 @@ def hand_joints_from_actions(
     return q
 
 
-def commanded_apertures(q: np.ndarray, hand: str, progress: bool = True) -> np.ndarray:
+def commanded_apertures(
+    q: np.ndarray, hand: str, kind: str = "unsigned", progress: bool = True
+) -> np.ndarray:
     """Aperture of every row of hand joint targets (rad), in chunks, with a progress bar."""
     model = get_hand_model(hand)
-    chunks = range(0, len(q), _CHUNK)
-    out = [
-        model.aperture(q[i : i + _CHUNK]) for i in tqdm(chunks, desc="aperture (FK)", disable=not progress)
-    ]
+    chunks = tqdm(range(0, len(q), _CHUNK), desc="aperture (FK)", disable=not progress)
+    out = [model.aperture(q[i : i + _CHUNK], kind) for i in chunks]
     return np.concatenate(out) if out else np.zeros(0)
 
 
@@ -70,6 +70,7 @@ def annotate_dataset(
     hand: str = "fdh6",
     hand_slice: tuple[int, int] = (6, 12),
     hand_units: str = "rad",
+    aperture: str = "unsigned",
     embodiment: str | None = None,
     bounds: IntentBounds | Mapping[str, IntentBounds] | None = None,
     low_percentile: float = DEFAULT_LOW_PERCENTILE,
@@ -78,6 +79,7 @@ def annotate_dataset(
 ) -> AnnotationResult:
     """Write a copy of the dataset at `output_dir` with `index.gamma` / `index.aperture` and its calibration.
 
+    `aperture`: "unsigned" (the paper's d_v) or "signed" (monotone past the thumb; see HandModel.aperture).
     `bounds`: one `IntentBounds` for every task, a mapping task -> bounds (`"*"` for the rest), or None to
     calibrate each task from the data (d_min, d_max = the given percentiles of its commanded apertures).
     """
@@ -108,20 +110,20 @@ def annotate_dataset(
             f"{root}: field 'action' holds NaN/Inf hand values in episodes {sorted(set(bad.tolist()))}"
         )
 
-    aperture = commanded_apertures(q, hand, progress)
+    apertures = commanded_apertures(q, hand, aperture, progress)
     task_names = {
         int(i): str(t) for t, i in zip(src.meta.tasks.index, src.meta.tasks["task_index"], strict=True)
     }
-    per_task = {task_names[i]: aperture[task_index == i] for i in np.unique(task_index)}
+    per_task = {task_names[i]: apertures[task_index == i] for i in np.unique(task_index)}
     calibration = _calibrate(
         hand, embodiment or hand, hand_slice, per_task, bounds, low_percentile, high_percentile
     )
     calibration.extra.update(source_repo_id=repo_id, source_root=str(root), hand_units=hand_units)
 
-    gamma = np.empty_like(aperture)
+    gamma = np.empty_like(apertures)
     for i in np.unique(task_index):
         mask = task_index == i
-        gamma[mask] = calibration.bounds_for(task_names[i]).gamma(aperture[mask])
+        gamma[mask] = calibration.bounds_for(task_names[i]).gamma(apertures[mask])
 
     existing = [k for k in (GAMMA_KEY, APERTURE_KEY) if k in src.meta.features]
     if existing:
@@ -134,7 +136,7 @@ def annotate_dataset(
                 {"dtype": "float32", "shape": (1,), "names": ["gamma"]},
             ),
             APERTURE_KEY: (
-                aperture[:, None].astype(np.float32),
+                apertures[:, None].astype(np.float32),
                 {"dtype": "float32", "shape": (1,), "names": ["aperture_m"]},
             ),
         },
@@ -144,7 +146,7 @@ def annotate_dataset(
     )
     recompute_stats(new)
     calibration.save(output_dir)
-    return AnnotationResult(output_dir, calibration, gamma, aperture)
+    return AnnotationResult(output_dir, calibration, gamma, apertures)
 
 
 def _calibrate(
@@ -155,6 +157,7 @@ def _calibrate(
     bounds: IntentBounds | Mapping[str, IntentBounds] | None,
     low_percentile: float,
     high_percentile: float,
+    aperture: str = "unsigned",
 ) -> IntentCalibration:
     if bounds is None:
         return IntentCalibration.from_task_apertures(
@@ -165,9 +168,12 @@ def _calibrate(
             high_percentile,
             hand_slice,
             source="dataset frames",
+            aperture=aperture,
         )
     table = {ALL_TASKS: bounds} if isinstance(bounds, IntentBounds) else dict(bounds)
     missing = [t for t in apertures_by_task if t not in table and ALL_TASKS not in table]
     if missing:
         raise ValueError(f"explicit γ bounds miss tasks {missing} (give them, or '*' for all)")
-    return IntentCalibration(hand, embodiment, table, "explicit bounds given by the user", hand_slice)
+    return IntentCalibration(
+        hand, embodiment, table, "explicit bounds given by the user", hand_slice, aperture
+    )

@@ -37,6 +37,7 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
         hand=args.hand,
         hand_slice=_parse_slice(args.hand_slice),
         hand_units=args.hand_units,
+        aperture=args.aperture,
         embodiment=args.embodiment,
         bounds=bounds,
         low_percentile=args.low_percentile,
@@ -113,6 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     ann.add_argument("--hand-slice", default="6:12", help="where the 6 hand joints sit in `action`, lo:hi")
     ann.add_argument(
         "--hand-units", default="rad", choices=["rad", "normalized"], help="radians, or robosuite's [-1, 1]"
+    )
+    ann.add_argument(
+        "--aperture",
+        default="unsigned",
+        choices=["unsigned", "signed"],
+        help="paper's d_v, or signed (monotone)",
     )
     ann.add_argument(
         "--embodiment", default=None, help="embodiment id stored with the bounds (default: hand)"

@@ -33,6 +33,8 @@ class IntentCalibration:
     """How the bounds were obtained, in words (percentiles over which data, or explicit references)."""
     hand_slice: tuple[int, int] = (6, 12)
     """Where the 6 hand joint targets sit in the dataset's `action`."""
+    aperture: str = "unsigned"
+    """Which aperture the bounds are in: "unsigned" (the paper's d_v) or "signed" (see HandModel.aperture)."""
     extra: dict = field(default_factory=dict)
     """Free-form provenance (episode counts, source files, ...)."""
 
@@ -53,6 +55,7 @@ class IntentCalibration:
         high_percentile: float = DEFAULT_HIGH_PERCENTILE,
         hand_slice: tuple[int, int] = (6, 12),
         source: str = "demonstrations",
+        aperture: str = "unsigned",
     ) -> IntentCalibration:
         """Percentile bounds per task, plus pooled `"*"` bounds, from the commanded-hand apertures."""
         bounds = {
@@ -62,17 +65,18 @@ class IntentCalibration:
         pooled = np.concatenate([np.ravel(d) for d in apertures_by_task.values()])
         bounds[ALL_TASKS] = IntentBounds.from_apertures(pooled, low_percentile, high_percentile)
         method = (
-            f"percentiles: d_min = p{low_percentile:g}, d_max = p{high_percentile:g} of the virtual aperture "
-            f"of the commanded hand pose over all frames of each task's {source}"
+            f"percentiles: d_min = p{low_percentile:g}, d_max = p{high_percentile:g} of the {aperture} "
+            f"virtual aperture of the commanded hand pose over all frames of each task's {source}"
         )
         counts = {task: int(np.size(d)) for task, d in apertures_by_task.items()}
-        return cls(hand, embodiment, bounds, method, hand_slice, {"frames_per_task": counts})
+        return cls(hand, embodiment, bounds, method, hand_slice, aperture, {"frames_per_task": counts})
 
     def to_dict(self) -> dict:
         return {
             "hand": self.hand,
             "embodiment": self.embodiment,
             "hand_slice": list(self.hand_slice),
+            "aperture": self.aperture,
             "method": self.method,
             "bounds": {task: b.to_dict() for task, b in self.bounds.items()},
             "extra": self.extra,
@@ -86,6 +90,7 @@ class IntentCalibration:
             bounds={task: IntentBounds.from_dict(b) for task, b in data["bounds"].items()},
             method=data.get("method", ""),
             hand_slice=tuple(data.get("hand_slice", (6, 12))),
+            aperture=data.get("aperture", "unsigned"),
             extra=data.get("extra", {}),
         )
 

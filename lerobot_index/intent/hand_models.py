@@ -33,6 +33,7 @@ from lerobot_index.intent.tensors import ArrayLike, check_last_dim, from_torch, 
 
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "pinky")
 FK_CHUNK = 2048
+APERTURE_KINDS = ("unsigned", "signed")
 
 
 @dataclass(frozen=True)
@@ -289,9 +290,40 @@ class HandModel:
         """(..., 6) actuated joint angles -> (..., 5, 3) fingertips (m): thumb, index, middle, ring, pinky."""
         return self.fingertips_from_full_qpos(self.full_qpos(q))
 
-    def aperture(self, q: ArrayLike) -> ArrayLike:
-        """(..., 6) -> (...,) virtual aperture d_v = ||p_thumb - mean(index, middle, ring, pinky)|| (m)."""
-        return aperture_from_fingertips(self.fingertips(q))
+    def aperture(self, q: ArrayLike, kind: str = "unsigned") -> ArrayLike:
+        """(..., 6) -> (...,) virtual aperture (m).
+
+        kind "unsigned": the paper's d_v = ||p_thumb - mean(index, middle, ring, pinky)||.
+        kind "signed": (mean fingertip - thumb tip) projected on the open hand's thumb-to-fingers axis. It
+        equals d_v in direction but keeps falling, through zero and below, as the fingers curl past the
+        thumb, where d_v turns and grows again; see `signed_aperture`.
+        """
+        if kind == "unsigned":
+            return aperture_from_fingertips(self.fingertips(q))
+        if kind == "signed":
+            return self.signed_aperture(q)
+        raise ValueError(f"aperture kind must be one of {APERTURE_KINDS}; got {kind!r}")
+
+    @cached_property
+    def opening_axis(self) -> np.ndarray:
+        """Unit vector from the thumb tip to the mean fingertip of the open reference pose (hand root frame):
+        fingers and thumb bend at their lower limits, thumb rotation at its upper limit (opposed)."""
+        open_q = self.normalized_to_joints(np.array([-1.0, -1.0, -1.0, -1.0, -1.0, 1.0]))
+        tips = self.fingertips(open_q)
+        axis = tips[1:].mean(axis=0) - tips[0]
+        return axis / np.linalg.norm(axis)
+
+    def signed_aperture(self, q: ArrayLike) -> ArrayLike:
+        """(..., 6) -> (...,) signed aperture (m): (mean fingertip - thumb tip) . `opening_axis`.
+
+        Monotone in closure where d_v is not: for the FDH-6 with the thumb bent under the palm, d_v stays
+        at 61-67 mm while the fingers close from open to 0.7 (robosuite scale), the signed aperture falls
+        from +51 to -62 mm. Negative values mean the fingertips have curled past the thumb tip.
+        """
+        tips = self.fingertips(q)
+        t, kind = to_torch(tips)
+        axis = torch.as_tensor(self.opening_axis, dtype=t.dtype, device=t.device)
+        return from_torch((t[..., 1:, :].mean(dim=-2) - t[..., 0, :]) @ axis, kind)
 
     def __repr__(self) -> str:
         return f"HandModel({self.name!r}, mjcf={self.mjcf_path.name}, joints={list(self.joint_names)})"

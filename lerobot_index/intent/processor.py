@@ -36,6 +36,8 @@ class IntentProcessorStep(ProcessorStep):
     """Hand model id whose FK computes the aperture."""
     hand_slice: tuple[int, int] = (6, 12)
     """Where the 6 hand joint targets (rad) sit in the action."""
+    aperture: str = "unsigned"
+    """Aperture kind the bounds are in ("unsigned" = the paper's d_v, or "signed")."""
     tasks: list[str] = field(default_factory=list)
     """Task strings, in the order of the rows of the bounds state; "*" is the pooled fallback."""
     bounds: dict[str, IntentBounds] | None = None
@@ -55,7 +57,12 @@ class IntentProcessorStep(ProcessorStep):
 
     @classmethod
     def from_calibration(cls, calibration: IntentCalibration) -> IntentProcessorStep:
-        return cls(hand=calibration.hand, hand_slice=calibration.hand_slice, bounds=dict(calibration.bounds))
+        return cls(
+            hand=calibration.hand,
+            hand_slice=calibration.hand_slice,
+            aperture=calibration.aperture,
+            bounds=dict(calibration.bounds),
+        )
 
     def bounds_for(self, task: str) -> IntentBounds:
         if task in self.tasks:
@@ -73,7 +80,7 @@ class IntentProcessorStep(ProcessorStep):
             raise ValueError(
                 f"action has {action.shape[-1]} dims; the hand slice {self.hand_slice} does not fit"
             )
-        aperture = self._hand.aperture(action[..., lo:hi])
+        aperture = self._hand.aperture(action[..., lo:hi], self.aperture)
         tasks = [task] if task is None or isinstance(task, str) else list(task)
         if len(tasks) == 1:
             b = self.bounds_for(tasks[0] if tasks[0] is not None else ALL_TASKS)
@@ -97,7 +104,12 @@ class IntentProcessorStep(ProcessorStep):
         return new
 
     def get_config(self) -> dict[str, Any]:
-        return {"hand": self.hand, "hand_slice": list(self.hand_slice), "tasks": list(self.tasks)}
+        return {
+            "hand": self.hand,
+            "hand_slice": list(self.hand_slice),
+            "aperture": self.aperture,
+            "tasks": list(self.tasks),
+        }
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         return {"d_min": self._d_min.clone(), "d_max": self._d_max.clone()}

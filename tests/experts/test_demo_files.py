@@ -97,3 +97,20 @@ def test_a_killed_collection_resumes_without_duplicates_or_losses(tmp_path):
         assert sorted(f["data"]) == ["demo_1", "demo_2", "demo_3"] and len(set(seeds)) == 3
         attempted = sorted(f["data"].attrs["index_attempted_seeds"].tolist())
         assert attempted == list(range(10, 10 + len(attempted)))  # nothing skipped, nothing twice
+
+
+def test_commanded_signed_gamma_rises_monotonically_through_each_demos_closing_phase(lift_file):
+    from lerobot_index.intent import IntentBounds, get_hand_model
+
+    hand = get_hand_model("fdh6")
+    with h5py.File(lift_file) as f:
+        per_demo = [
+            hand.aperture(hand.normalized_to_joints(f["data"][n]["actions"][:, 18:24]), "signed")
+            for n in f["data"]
+        ]
+    bounds = IntentBounds.from_apertures(np.concatenate(per_demo))
+    for d in per_demo:
+        g = bounds.gamma(d)
+        start, end = int(np.argmax(g > 0.02)), int(np.argmax(g > 0.98))
+        assert g[0] < 0.15 and g.max() > 0.95 and end > start  # pre-shapes vary a little per demo
+        assert np.all(np.diff(g[start : end + 1]) >= -1e-6)

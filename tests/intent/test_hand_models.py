@@ -128,3 +128,29 @@ def test_non_finite_hand_joints_are_rejected(bad):
     q[1, 3] = bad
     with pytest.raises(ValueError, match="NaN or Inf"):
         get_hand_model("inspire").fingertips(q)
+
+
+def test_signed_aperture_falls_monotonically_where_the_unsigned_one_stalls():
+    """Thumb bent under the palm, fingers closing from open to 0.6 (the scripted top pinch)."""
+    hand = get_hand_model("fdh6")
+    fingers = np.linspace(-1, 0.6, 40)
+    a = np.stack([fingers] * 4 + [np.ones_like(fingers), np.ones_like(fingers)], -1)
+    q = hand.normalized_to_joints(a)
+    signed, unsigned = hand.aperture(q, "signed"), hand.aperture(q, "unsigned")
+    assert np.all(np.diff(signed) < 0) and signed[0] - signed[-1] > 0.1
+    assert unsigned.max() - unsigned.min() < 0.007  # d_v barely moves: no timing signal in it
+
+
+def test_signed_aperture_is_the_projection_on_the_open_hand_axis():
+    hand = get_hand_model("inspire")
+    q = hand.normalized_to_joints(np.random.default_rng(3).uniform(-1, 1, (20, 6)))
+    tips = hand.fingertips(q)
+    expected = (tips[:, 1:].mean(axis=1) - tips[:, 0]) @ hand.opening_axis
+    np.testing.assert_allclose(hand.aperture(q, "signed"), expected, atol=1e-12)
+    open_q = hand.normalized_to_joints(np.array([-1, -1, -1, -1, -1, 1.0]))
+    assert hand.aperture(open_q, "signed") == pytest.approx(hand.aperture(open_q), abs=1e-9)
+
+
+def test_unknown_aperture_kind_is_rejected():
+    with pytest.raises(ValueError, match="aperture kind"):
+        get_hand_model("fdh6").aperture(np.zeros(6), "absolute")

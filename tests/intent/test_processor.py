@@ -92,3 +92,13 @@ def test_hand_slice_outside_the_action_is_an_error():
     step = IntentProcessorStep(hand="fdh6", hand_slice=(12, 18), bounds=BOUNDS)
     with pytest.raises(ValueError, match="hand slice"):
         step.gamma(torch.zeros(2, 8, 12), "lift the cube")
+
+
+def test_processor_computes_gamma_in_its_calibrations_aperture_kind():
+    step = IntentProcessorStep(hand="fdh6", aperture="signed", bounds={"*": IntentBounds(-0.06, 0.05)})
+    batch = _batch(["lift the cube"], seed=4)
+    d = get_hand_model("fdh6").aperture(batch["action"][..., 6:12].double().numpy(), "signed")
+    np.testing.assert_allclose(
+        step.gamma(batch["action"], "lift the cube").numpy(), np.clip((0.05 - d) / 0.11, 0, 1), atol=1e-5
+    )
+    assert step.get_config()["aperture"] == "signed"
