@@ -72,15 +72,20 @@ def _hand_intent_stage(stage_dir: Path, quick: bool) -> dict:
     return summary
 
 
+def _collect_stage(stage_dir: Path, quick: bool) -> dict:
+    """Scripted Lift demonstrations (GR-1 + FDH-6) into a robosuite demo.hdf5; resumable if interrupted."""
+    from lerobot_index.experts.collect import collect
+
+    return collect("Lift", "fdh6", episodes=3 if quick else 50, out=stage_dir / "lift_fdh6.hdf5", seed=0)
+
+
 STAGES: list[Stage] = [
     Stage("hand_intent", _hand_intent_stage),
-    Stage(
-        "collect", None, "scripted GR-1 + FDH-6 experts writing robosuite demo.hdf5 (issue: scripted experts)"
-    ),
+    Stage("collect", _collect_stage),
     Stage("convert", None, "HDF5 -> LeRobotDataset v3 with γ (issue: converters)"),
     Stage("train_stage1", None, "tiny InDex Stage 1 with lerobot-train (issue: InDexPolicy)"),
     Stage("train_stage2", None, "tiny InDex Stage 2 diffusion hand decoder (issue: InDexPolicy)"),
-    Stage("eval", None, "robosuite_dex rollouts with the reach/grasp/task funnel (issue: env wrappers)"),
+    Stage("eval", None, "lerobot-index eval of the trained policy (needs the trained policy)"),
 ]
 
 

@@ -8,6 +8,8 @@ def test_demo_quick_runs_what_exists_and_reports_what_is_missing(tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["stages"]["hand_intent"]["status"] == "done"
     assert (tmp_path / "hand_intent" / "aperture_gamma.png").stat().st_size > 10_000
+    assert report["stages"]["collect"]["summary"]["demos"] == 3
+    assert (tmp_path / "collect" / "lift_fdh6.hdf5").is_file()
     statuses = {s["status"] for s in report["stages"].values()}
     assert statuses <= {"done", "done (cached)", "not implemented yet"}
 
@@ -17,6 +19,7 @@ def test_demo_rerun_skips_finished_stages(tmp_path):
     main(["demo", "--quick", "--output-dir", str(tmp_path)])
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["stages"]["hand_intent"]["status"] == "done (cached)"
+    assert report["stages"]["collect"]["status"] == "done (cached)"
 
 
 def test_hands_lists_every_hand_model(capsys):
