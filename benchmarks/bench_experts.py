@@ -48,11 +48,13 @@ def main() -> None:
     for task, hand in CASES:
         results["cases"][f"{task}/{hand}"] = success_over_seeds(task, hand)
         print(task, hand, results["cases"][f"{task}/{hand}"], flush=True)
-    results["collect_lift_fdh6_demos_per_minute"] = {w: demos_per_minute("Lift", "fdh6", w) for w in (1, 2)}
-    print(results["collect_lift_fdh6_demos_per_minute"])
+    results["collect_lift_fdh6_30_demos_per_minute"] = {
+        w: demos_per_minute("Lift", "fdh6", w, 30) for w in (1, 2)
+    }
+    print(results["collect_lift_fdh6_30_demos_per_minute"])
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(results, indent=2) + "\n")
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # spawn workers re-import this file
     main()

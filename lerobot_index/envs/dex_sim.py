@@ -73,8 +73,34 @@ class SimConfig:
     torso_pitch: float | None = None
 
 
-def quat_wxyz_to_matrix(q: np.ndarray) -> np.ndarray:
-    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+def robosuite_make_kwargs(config: SimConfig) -> dict:
+    """`suite.make(task, **kwargs)` for this config: GR-1 with the hand on the right arm, BASIC controller."""
+    from robosuite import load_composite_controller_config
+
+    if config.hand not in HAND_GRIPPERS:
+        raise ValueError(f"unknown hand {config.hand!r}; known: {', '.join(HAND_GRIPPERS)}")
+    camera_names = [name for _, name in config.cameras]
+    kwargs = dict(
+        robots=ROBOT,
+        # [right, left]: a single string would put a right hand on both arms
+        gripper_types=[list(HAND_GRIPPERS[config.hand])],
+        controller_configs=load_composite_controller_config(controller="BASIC", robot=ROBOT),
+        has_renderer=False,
+        has_offscreen_renderer=bool(camera_names),
+        use_camera_obs=bool(camera_names),
+        camera_heights=config.image_size,
+        camera_widths=config.image_size,
+        control_freq=config.control_freq,
+        horizon=100_000,  # episodes are ended by the wrapper; robosuite's own horizon never interferes
+        ignore_done=True,
+        hard_reset=False,
+        reward_shaping=False,
+    )
+    if camera_names:
+        kwargs["camera_names"] = camera_names
+    if config.model_seed is not None:
+        kwargs["seed"] = config.model_seed
+    return kwargs
 
 
 class DexSim:
@@ -82,10 +108,7 @@ class DexSim:
 
     def __init__(self, config: SimConfig):
         import robosuite as suite
-        from robosuite import load_composite_controller_config
 
-        if config.hand not in HAND_GRIPPERS:
-            raise ValueError(f"unknown hand {config.hand!r}; known: {', '.join(HAND_GRIPPERS)}")
         self.config = config
         self.task: TaskSpec = get_task(config.task)
         self.hand = get_hand_model(config.hand)
@@ -96,30 +119,8 @@ class DexSim:
                 0.0,
             ]
         )
-        camera_names = [name for _, name in config.cameras]
-        self.controller_config = load_composite_controller_config(controller="BASIC", robot=ROBOT)
-        self.env_kwargs = dict(
-            robots=ROBOT,
-            gripper_types=[
-                list(HAND_GRIPPERS[config.hand])
-            ],  # [right, left]; one string would put a right hand on both
-            controller_configs=self.controller_config,
-            has_renderer=False,
-            has_offscreen_renderer=bool(camera_names),
-            use_camera_obs=bool(camera_names),
-            camera_names=camera_names or None,
-            camera_heights=config.image_size,
-            camera_widths=config.image_size,
-            control_freq=config.control_freq,
-            horizon=100_000,  # episodes are ended by the wrapper; robosuite's own horizon never interferes
-            ignore_done=True,
-            hard_reset=False,
-            reward_shaping=False,
-        )
-        if not camera_names:
-            self.env_kwargs.pop("camera_names")
-        if config.model_seed is not None:
-            self.env_kwargs["seed"] = config.model_seed
+        self.env_kwargs = robosuite_make_kwargs(config)
+        self.controller_config = self.env_kwargs["controller_configs"]
         self.env = suite.make(self.task.name, **self.env_kwargs)
         self._bind()
         self._set_reset_pose()

@@ -8,18 +8,22 @@ process owns one env and results are written in seed order, so the file does not
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
 
+from lerobot_index.envs.dex_sim import SimConfig, robosuite_make_kwargs
 from lerobot_index.experts.demo_hdf5 import DemoFile
 from lerobot_index.experts.episodes import EpisodeRecording, make_expert_env, run_expert_episode
 
 logger = logging.getLogger(__name__)
 _WORKER_ENV = None
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _init_worker(task: str, hand: str, control_freq: int) -> None:
@@ -34,6 +38,22 @@ def _run_seed(seed: int) -> EpisodeRecording:
     return run_expert_episode(_WORKER_ENV, seed)
 
 
+@contextlib.contextmanager
+def _single_threaded_children():
+    """One BLAS/OpenMP thread per worker: with tiny matrices, two processes x two threads on two cores
+    ran 2x slower than one process (measured)."""
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: "1" for k in _THREAD_VARS})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def collect(
     task: str,
     hand: str,
@@ -46,10 +66,10 @@ def collect(
     progress: bool = True,
 ) -> dict:
     """Collect until `out` holds `episodes` successful demos; returns the summary (also in the file)."""
-    env = make_expert_env(task, hand, control_freq)
-    sim = env.sim
+    env = make_expert_env(task, hand, control_freq)  # the simulator itself is built on first use
     max_attempts = max_attempts or 3 * episodes
-    with DemoFile(out, sim.task.name, sim.env_kwargs) as demos:
+    kwargs = robosuite_make_kwargs(SimConfig(task=task, hand=hand, control_freq=control_freq))
+    with DemoFile(out, env.task_spec.name, kwargs) as demos:
         done_seeds = demos.attempted_seeds
         todo = (s for s in range(seed, seed + 100 * max_attempts) if s not in done_seeds)
         budget = max_attempts - len(done_seeds)
@@ -72,14 +92,17 @@ def collect(
         else:
             env.close()
             ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(
+            pool = ProcessPoolExecutor(
                 workers, ctx, initializer=_init_worker, initargs=(task, hand, control_freq)
-            ) as pool:
+            )
+            with _single_threaded_children(), pool:
                 pending = []
                 while (demos.num_demos < episodes and budget > 0) or pending:
+                    # keep the workers busy, but never submit past what can still be needed
                     while (
                         len(pending) < 2 * workers
                         and budget > 0
+                        and demos.num_demos < episodes
                         and demos.num_demos + len(pending) < episodes + workers
                     ):
                         pending.append(pool.submit(_run_seed, next(todo)))

@@ -75,6 +75,11 @@ class PinchParams:
 class TopPinchExpert:
     """Lift: pre -> descend -> close -> lift. Subclasses append phases after the lift."""
 
+    align_yaw = True
+    """Turn the wrist with the object's yaw (cubes); False for round objects."""
+    max_wrist_turn = np.radians(20.0)
+    """Wider turns swing the grasp point sideways toward the edge of the arm's workspace."""
+
     phase_caps: ClassVar[dict[str, int]] = {
         "pre": 150,
         "descend": 60,
@@ -87,7 +92,8 @@ class TopPinchExpert:
         self.sim = sim
         self.p = params
         self.servo = PoseServo(max_step=params.max_step)
-        self.target_rot = Rotation.from_euler("x", params.tilt_deg, degrees=True).as_matrix() @ PALM_DOWN
+        self.tilt = Rotation.from_euler("x", params.tilt_deg, degrees=True).as_matrix()
+        self.align_to_object()
         self.pre_shape = hand_pose(params.pre_fingers, params.pre_thumb)
         self.grasp_pose = hand_pose(params.grasp_fingers, params.grasp_thumb)
         self.phase = "pre"
@@ -107,8 +113,22 @@ class TopPinchExpert:
     def object_base(self) -> np.ndarray:
         return self.to_base(self.sim.object_point())
 
+    def object_yaw(self) -> float:
+        """The object's yaw about the base z axis, folded into [-45, 45) degrees (a cube looks the same every
+        quarter turn): the wrist turns at most 45 degrees to put the pinch across two faces."""
+        _, r = self.sim.base_pose()
+        rot = r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3)
+        yaw = np.arctan2(rot[1, 0], rot[0, 0])
+        return float((yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4)
+
+    def align_to_object(self) -> None:
+        """Palm-down orientation and grasp offset turned with the object's yaw."""
+        yaw = np.clip(self.object_yaw(), -self.max_wrist_turn, self.max_wrist_turn) if self.align_yaw else 0.0
+        self.yaw = Rotation.from_euler("z", yaw).as_matrix()
+        self.target_rot = self.yaw @ self.tilt @ PALM_DOWN
+
     def grasp_target(self) -> np.ndarray:
-        return self.anchor + np.asarray(self.p.grasp_offset)
+        return self.anchor + self.yaw @ np.asarray(self.p.grasp_offset)
 
     # ---- phase machine ------------------------------------------------------------------------------
     def goto(self, phase: str) -> None:
@@ -158,6 +178,7 @@ class TopPinchExpert:
         self.retries += 1
         self.goto("pre")
         self.anchor = self.object_base()
+        self.align_to_object()
         return self.grasp_target() + np.array([0.0, 0.0, self.p.pre_height]), self.pre_shape
 
     def act(self) -> np.ndarray:
