@@ -215,6 +215,10 @@ class StackExpert(TopPinchExpert):
         "retreat": 60,
     }
 
+    @property
+    def release_pose(self) -> np.ndarray:
+        return hand_pose(-0.8, self.p.grasp_thumb)
+
     def cube_b(self) -> np.ndarray:
         data = self.sim.env.sim.data
         return self.to_base(data.xpos[self.sim.env.sim.model.body_name2id(self.sim.env.cubeB.root_body)])
@@ -242,15 +246,17 @@ class StackExpert(TopPinchExpert):
                 self.goto("release")
             return above_b + np.array([0.0, 0.0, p.place_height]), self.grasp_pose
         if phase == "release":
-            if self.t_phase >= 25:
+            # open only part way: straight fingers would sweep forward and push cubeA off cubeB
+            hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 12, "linear")
+            if self.t_phase >= 22:
                 self.goto("retreat")
                 self.retreat_from = self.sim.eef_pose_base()[0]
-            return above_b + np.array([0.0, 0.0, p.place_height]), self.pre_shape
-        # retreat: back off (the thumb sits under the palm, behind cubeA), then up
-        back = np.array([-0.06, 0.0, 0.02]) if self.t_phase < 22 else np.array([-0.06, 0.0, 0.12])
-        if self.t_phase >= 45:
+            return above_b + np.array([0.0, 0.0, p.place_height]), hand
+        # retreat: straight up first, clear of cubeA, then back and up
+        back = np.array([0.0, 0.0, 0.06]) if self.t_phase < 20 else np.array([-0.06, 0.0, 0.12])
+        if self.t_phase >= 40:
             self.done = True
-        return self.retreat_from + back, self.pre_shape
+        return self.retreat_from + back, self.release_pose
 
     def _advance_on_timeout(self) -> None:
         order = ["pre", "descend", "close_wait", "settle", "lift", "move", "lower", "release", "retreat"]
