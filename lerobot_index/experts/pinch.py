@@ -1,8 +1,9 @@
 """Scripted top-pinch experts (GR-1 + dexterous hand), driving the env through its 12-D physical action.
 
-Palm down (`PALM_DOWN` tilted a few degrees), fingers forward, thumb under the palm. Phases:
-pre (above the grasp point, hand pre-shaped) -> descend -> close (pre-shape -> grasp pose along a sampled
-profile) -> lift, and for Stack: move over cubeB -> lower -> release -> retreat. Every episode samples its
+Palm down (`PALM_DOWN` tilted a few degrees, turned up to 20 degrees with the cube's yaw), fingers forward,
+thumb under the palm. Phases: pre (above the grasp point, hand pre-shaped) -> descend -> close (pre-shape ->
+grasp pose along a sampled profile) -> lift, and for Stack: move over cubeB -> lower -> release -> retreat.
+A grasp that slips on the lift is retried from above the object, up to twice. Every episode samples its
 own approach offsets, speed, tilt, pre-shape, grasp pose and closing timing (`PinchParams.sample`), so the
 demonstrations vary like a person's would, and the hand's closing timing is what γ measures.
 Origin of the recipe: `shared/notes/gr1-scripted-expert.md` (measured at 20 Hz), re-tuned at 30 Hz.
@@ -103,6 +104,8 @@ class TopPinchExpert:
         self.retries = 0
         self.max_retries = 2
         self.anchor = self.object_base()
+        self._dist: float | None = None
+        """Position error of the last servo command (m); phases advance on it."""
         self.done = False
 
     # ---- geometry in the base frame -----------------------------------------------------------------
@@ -135,17 +138,17 @@ class TopPinchExpert:
         self.phase, self.t_phase = phase, 0
         self.servo.reset_integral()
 
-    def plan(self, dist: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """(target position, hand action) of the current phase; advances phases. `dist`: last error."""
-        p, phase = self.p, self.phase
+    def plan(self) -> tuple[np.ndarray, np.ndarray]:
+        """(target position, hand action) of the current phase; advances phases on the last step's error."""
+        p, phase, dist = self.p, self.phase, self._dist
         if phase == "pre":
             self.anchor = self.object_base()  # follow the object until the descent; then never chase it
-        g = self.grasp_target()
-        if phase == "pre":
+            g = self.grasp_target()
             target = g + np.array([*p.approach_detour, p.pre_height])
             if dist is not None and dist < 0.02 and self.t_phase > 3:
                 self.goto("descend")
             return target, self.pre_shape
+        g = self.grasp_target()
         if phase == "descend":
             if dist is not None and dist < 0.01 and self.t_phase > 3:
                 self.goto("close_wait")
@@ -184,7 +187,7 @@ class TopPinchExpert:
     def act(self) -> np.ndarray:
         """The 12-D physical action for this control step."""
         pos, rot = self.sim.eef_pose_base()
-        target, hand = self.plan(getattr(self, "_dist", None))
+        target, hand = self.plan()
         if self.t_phase > self.phase_caps.get(self.phase, 10_000):
             self._advance_on_timeout()
         eef, self._dist = self.servo.command(pos, rot, target, self.target_rot)
