@@ -146,6 +146,8 @@ class DexSim:
         self.object_body_id = model.body_name2id(self.object.root_body)
         self.reach_site_id = model.site_name2id(self.task.reach_site) if self.task.reach_site else None
         self.grasp_groups = self._grasp_geom_groups()
+        self._hand_geom_ids = {model.geom_name2id(g) for group in self.grasp_groups for g in group}
+        self._object_geom_ids = {model.geom_name2id(g) for g in self.object.contact_geoms}
 
     def _grasp_geom_groups(self) -> list[list[str]]:
         """[thumb collision geoms, finger collision geoms] of the right hand, from the compiled model.
@@ -276,11 +278,9 @@ class DexSim:
 
     def hand_object_contacts(self) -> int:
         """Number of active contacts between any hand collision geom and the task object."""
-        sim = self.env.sim
-        hand = {sim.model.geom_name2id(g) for group in self.grasp_groups for g in group}
-        obj = {sim.model.geom_name2id(g) for g in self.object.contact_geoms}
+        hand, obj = self._hand_geom_ids, self._object_geom_ids
         count = 0
-        for c in sim.data.contact[: sim.data.ncon]:
+        for c in self.env.sim.data.contact[: self.env.sim.data.ncon]:
             if (c.geom1 in hand and c.geom2 in obj) or (c.geom2 in hand and c.geom1 in obj):
                 count += 1
         return count

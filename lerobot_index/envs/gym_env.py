@@ -144,7 +144,10 @@ class RobosuiteDexEnv(gym.Env):
         distance = sim.reach_distance()
         funnel = self.funnel.update(distance < REACH_TOLERANCE_M, sim.is_grasping(), success)
         obs = self._observation(raw)
-        terminated = bool(success and self.terminate_on_success)
+        # A success during a grasp still being counted keeps the episode going until the hold is decided
+        # (held for grasp_hold_steps, or let go), so the funnel's grasp event is never cut off by the end.
+        hold_pending = funnel["grasp"] and not funnel["grasp_held"]
+        terminated = bool(self.funnel.episode.succeeded and self.terminate_on_success and not hold_pending)
         truncated = self._steps >= self._max_episode_steps
         info = {
             **funnel,

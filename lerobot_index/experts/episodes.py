@@ -62,7 +62,7 @@ def run_expert_episode(env: RobosuiteDexEnv, seed: int, max_steps: int | None = 
         states.append(state)
         actions.append(env.last_robosuite_action.copy())
         expert.observe(info["is_success"])
-        if expert.done:
+        if expert.done and not (info["grasp"] and not info["grasp_held"]):  # let the funnel decide the hold
             break
     return EpisodeRecording(
         task=env.task,
