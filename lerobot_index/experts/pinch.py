@@ -81,6 +81,9 @@ class TopPinchExpert:
     max_wrist_turn = np.radians(20.0)
     """Wider turns swing the grasp point sideways toward the edge of the arm's workspace."""
 
+    phase_order: ClassVar[tuple[str, ...]] = ("pre", "descend", "close_wait", "settle", "lift")
+    ends_on_timeout = False
+    """Lift keeps holding the object up to the horizon; Stack is over once its retreat overruns."""
     phase_caps: ClassVar[dict[str, int]] = {
         "pre": 150,
         "descend": 60,
@@ -196,8 +199,11 @@ class TopPinchExpert:
         return np.concatenate([eef, self.sim.hand.normalized_to_joints(hand)])
 
     def _advance_on_timeout(self) -> None:
-        order = ["pre", "descend", "close_wait", "settle", "lift"]
-        if self.phase in order[:-1]:
+        """A phase that overran its cap moves on to the next one; the last one ends the episode."""
+        order = self.phase_order
+        if self.phase == order[-1]:
+            self.done = self.done or self.ends_on_timeout
+        elif self.phase in order:
             self.goto(order[order.index(self.phase) + 1])
 
     def observe(self, success: bool) -> None:
@@ -209,6 +215,8 @@ class TopPinchExpert:
 class StackExpert(TopPinchExpert):
     """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own."""
 
+    phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
+    ends_on_timeout = True
     phase_caps: ClassVar[dict[str, int]] = {
         **TopPinchExpert.phase_caps,
         "lift": 60,
@@ -217,6 +225,13 @@ class StackExpert(TopPinchExpert):
         "release": 40,
         "retreat": 60,
     }
+
+    def goto(self, phase: str) -> None:
+        super().goto(phase)
+        if phase == "move":  # the cube's actual place in the hand, not the nominal one
+            self.in_hand = self.sim.eef_pose_base()[0] - self.object_base()
+        elif phase == "retreat":
+            self.retreat_from = self.sim.eef_pose_base()[0]
 
     @property
     def release_pose(self) -> np.ndarray:
@@ -233,12 +248,8 @@ class StackExpert(TopPinchExpert):
         if phase == "lift":
             target = g + np.array([0.0, 0.0, p.lift_height])
             if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
-                # the cube's actual place in the hand, not the nominal one
-                self.in_hand = self.sim.eef_pose_base()[0] - self.object_base()
                 self.goto("move")
             return target, self.grasp_pose
-        if not hasattr(self, "in_hand"):
-            self.in_hand = self.sim.eef_pose_base()[0] - self.object_base()
         above_b = self.cube_b() + self.in_hand
         if phase == "move":
             if self._dist < 0.015 and self.t_phase > 3:
@@ -253,20 +264,9 @@ class StackExpert(TopPinchExpert):
             hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 12, "linear")
             if self.t_phase >= 22:
                 self.goto("retreat")
-                self.retreat_from = self.sim.eef_pose_base()[0]
             return above_b + np.array([0.0, 0.0, p.place_height]), hand
         # retreat: straight up first, clear of cubeA, then back and up
         back = np.array([0.0, 0.0, 0.06]) if self.t_phase < 20 else np.array([-0.06, 0.0, 0.12])
         if self.t_phase >= 40:
             self.done = True
         return self.retreat_from + back, self.release_pose
-
-    def _advance_on_timeout(self) -> None:
-        order = ["pre", "descend", "close_wait", "settle", "lift", "move", "lower", "release", "retreat"]
-        if self.phase == "retreat":
-            self.done = True
-        elif self.phase in order:
-            nxt = order[order.index(self.phase) + 1]
-            if nxt == "retreat":
-                self.retreat_from = self.sim.eef_pose_base()[0]
-            self.goto(nxt)
