@@ -116,7 +116,7 @@ def annotate_dataset(
     }
     per_task = {task_names[i]: apertures[task_index == i] for i in np.unique(task_index)}
     calibration = _calibrate(
-        hand, embodiment or hand, hand_slice, per_task, bounds, low_percentile, high_percentile
+        hand, embodiment or hand, hand_slice, per_task, bounds, low_percentile, high_percentile, aperture
     )
     calibration.extra.update(source_repo_id=repo_id, source_root=str(root), hand_units=hand_units)
 

@@ -48,6 +48,40 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_cameras(text: str) -> dict[str, str]:
+    cameras = {}
+    for item in text.split(","):
+        role, sep, name = item.strip().partition("=")
+        if not sep or not role or not name:
+            raise SystemExit(f"--cameras: {item!r} is not role=camera_name (e.g. global=agentview)")
+        cameras[role] = name
+    return cameras
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from lerobot_index.converters.convert import ConvertOptions, convert
+    from lerobot_index.converters.sources import parse_episode_selection
+
+    options = ConvertOptions(
+        repo_id=args.repo_id,
+        root=Path(args.root),
+        fps=args.fps,
+        image_size=args.image_size,
+        cameras=_parse_cameras(args.cameras),
+        hand=args.hand,
+        task_text=args.task_text,
+        aperture=args.aperture,
+        workers=args.workers,
+        resume=args.resume,
+        episodes=parse_episode_selection(args.episodes),
+        hand_action_slice=_parse_slice(args.hand_action_slice) if args.hand_action_slice else None,
+        push_to_hub=args.push_to_hub,
+        private=args.private,
+        branch=args.branch,
+    )
+    return convert(args.inputs, options).exit_code
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
@@ -140,6 +174,36 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--seed", type=int, default=0, help="first episode seed")
     col.add_argument("--workers", type=int, default=1, help="parallel processes")
     col.set_defaults(func=_cmd_collect)
+
+    conv = sub.add_parser(
+        "convert",
+        help="robosuite / robomimic HDF5 demonstrations -> LeRobotDataset v3 with γ",
+        description="Exit status: 0 all converted and verified, 2 something was skipped (see "
+        "meta/index_conversion_report.json), 3 verification failed, 130 interrupted (rerun with --resume).",
+    )
+    conv.add_argument("inputs", nargs="+", help="HDF5 files, directories or globs")
+    conv.add_argument("--repo-id", required=True, help="dataset id, e.g. me/gr1_lift")
+    conv.add_argument("--root", required=True, help="output dataset directory (never overwritten)")
+    conv.add_argument("--fps", type=int, default=None, help="default: the recording's control rate")
+    conv.add_argument("--image-size", type=int, default=128, help="rendered size (robosuite input)")
+    conv.add_argument(
+        "--cameras",
+        default="global=agentview,wrist=robot0_eye_in_right_hand",
+        help="role=camera pairs; robomimic reads obs/<camera>_image",
+    )
+    conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
+    conv.add_argument("--task-text", default=None, help="language instruction for every episode")
+    conv.add_argument("--aperture", choices=("unsigned", "signed"), default="unsigned")
+    conv.add_argument("--workers", type=int, default=1)
+    conv.add_argument("--resume", action="store_true", help="continue an interrupted conversion")
+    conv.add_argument(
+        "--episodes", default=None, help="subset: '0,3,5' or '0:10' (positions over all inputs)"
+    )
+    conv.add_argument("--hand-action-slice", default=None, help="robomimic: 'lo:hi' of the hand in actions")
+    conv.add_argument("--push-to-hub", action="store_true")
+    conv.add_argument("--private", action="store_true")
+    conv.add_argument("--branch", default=None)
+    conv.set_defaults(func=_cmd_convert)
 
     ev = sub.add_parser("eval", help="evaluate a LeRobot policy checkpoint with the reach/grasp/task funnel")
     ev.add_argument("--policy-path", required=True, help="pretrained_model/ folder of a checkpoint")

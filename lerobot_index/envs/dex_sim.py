@@ -125,6 +125,26 @@ class DexSim:
         self._bind()
         self._set_reset_pose()
 
+    @classmethod
+    def attach(cls, env, hand: str, task: str | None = None) -> DexSim:
+        """Read an existing robosuite env in contract terms, e.g. one rebuilt from a recording's env_info.
+
+        Nothing about the env is changed (no reset pose, no render flags unless asked). Without a task of
+        `TASKS` the object-related methods (reach, grasp, contacts) are unavailable; frames and state work.
+        """
+        from lerobot_index.envs.tasks import TASKS
+
+        self = cls.__new__(cls)
+        self.config = None
+        self.task = TASKS.get(task) if task else None
+        self.hand = get_hand_model(hand)
+        self.env = env
+        self.torso_target = None
+        self.env_kwargs = None
+        self.controller_config = None
+        self._bind()
+        return self
+
     # ---- model bookkeeping ------------------------------------------------------------------------------
     def _bind(self) -> None:
         """(Re)read names and ids that depend on the compiled model."""
@@ -142,11 +162,13 @@ class DexSim:
         self.tip_body_ids = np.array(
             [model.body_name2id(self.prefix + b) for b in self.hand.fingertip_frames]
         )
+        self.grasp_groups = self._grasp_geom_groups()
+        self._hand_geom_ids = {model.geom_name2id(g) for group in self.grasp_groups for g in group}
+        if self.task is None:  # attached to an env of unknown task: no object
+            return
         self.object = next(o for o in env.model.mujoco_objects if o.name == self.task.object_name)
         self.object_body_id = model.body_name2id(self.object.root_body)
         self.reach_site_id = model.site_name2id(self.task.reach_site) if self.task.reach_site else None
-        self.grasp_groups = self._grasp_geom_groups()
-        self._hand_geom_ids = {model.geom_name2id(g) for group in self.grasp_groups for g in group}
         self._object_geom_ids = {model.geom_name2id(g) for g in self.object.contact_geoms}
 
     def _grasp_geom_groups(self) -> list[list[str]]:
@@ -191,11 +213,12 @@ class DexSim:
             self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
         self.env.reset()
         self._bind()
-        self._apply_render_flags()
+        self.apply_fast_render()
 
-    def _apply_render_flags(self) -> None:
+    def apply_fast_render(self) -> None:
+        """Shadows, reflections and skybox off in the offscreen scene (if one exists)."""
         ctx = getattr(self.env.sim, "_render_context_offscreen", None)
-        if ctx is None or not self.config.fast_render:
+        if ctx is None or (self.config is not None and not self.config.fast_render):
             return
         import mujoco
 

@@ -1,0 +1,608 @@
+"""`lerobot-index convert`: robosuite / robomimic HDF5 logs -> a LeRobotDataset v3 with γ.
+
+    convert(["data/lift.hdf5"], ConvertOptions(repo_id="me/lift", root=Path("datasets/lift")))
+
+Order of work: (1) open and check every input, one episode at a time, and calibrate γ from the commanded
+hand poses of the episodes that passed (the bounds must exist before the first frame is written); (2)
+write each episode as a finished part (see `writer.py`), in parallel with `workers`; (3) merge the parts in
+source order into `root`, write `meta/index_intent.json`, the dataset card and
+`meta/index_conversion_report.json`, and verify the result against the sources.
+
+What can go wrong and what happens: an input that is not a readable HDF5 demo file, or an episode that fails
+a check, is reported (file, episode, field) and skipped; the rest is converted and the exit status is 2.
+Ctrl-C finishes the parts written so far into a loadable dataset (exit 130); a hard kill loses only the
+episode in flight; `resume=True` continues either, and the result equals an uninterrupted conversion. An
+existing dataset at `root` is never overwritten or deleted.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+from lerobot_index.converters.problems import EpisodeError, Problem
+from lerobot_index.converters.sources import ROBOSUITE, SourceFile, expand_inputs, open_source
+from lerobot_index.converters.writer import (
+    APERTURE_KEY,
+    GAMMA_KEY,
+    HAND_HISTORY_KEY,
+    STATE_KEY,
+    contract_features,
+    hand_history,
+    install_dataset,
+    merge_parts,
+    part_done,
+    write_part,
+)
+from tqdm import tqdm
+
+from lerobot_index.intent import IntentBounds, IntentCalibration, get_hand_model
+
+DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
+"""Camera roles of the contract -> robosuite camera names (as the `robosuite_dex` env renders them)."""
+STAGING_DIR = ".index_convert"
+REPORT_FILE = "meta/index_conversion_report.json"
+EXIT_OK, EXIT_SKIPPED, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+logger = logging.getLogger(__name__)
+os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 (LeRobot's default codec) prints its config per video
+
+
+@dataclass
+class ConvertOptions:
+    repo_id: str
+    """Dataset repo id (`user/name`), also the Hub target of `push_to_hub`."""
+    root: Path
+    """Output dataset directory; must not hold another dataset."""
+    fps: int | None = None
+    """Dataset fps; None = the recording's control rate. A different value is an error: each recorded
+    state is one control step, so another fps would misstate time."""
+    image_size: int = 128
+    """Rendered camera size (robosuite input); robomimic images are kept at their stored size."""
+    cameras: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CAMERAS))
+    """Contract camera role -> camera name in the recording (robosuite camera / robomimic `<name>_image`)."""
+    hand: str | None = None
+    """Hand model id; None = from the recording's gripper (FourierRightHand -> fdh6, InspireRightHand ->
+    inspire)."""
+    task_text: str | None = None
+    """Language instruction for every episode; None = the task's instruction (or the env name)."""
+    aperture: str = "unsigned"
+    """Aperture kind γ is calibrated in: "unsigned" (the paper's d_v) or "signed" (see HandModel)."""
+    workers: int = 1
+    """Processes rendering and encoding episodes in parallel (1 = in this process)."""
+    resume: bool = False
+    """Continue an interrupted conversion of the same inputs and options at `root`."""
+    episodes: list[int] | None = None
+    """0-based positions in the ordered list of all input episodes to convert; None = all."""
+    hand_action_slice: tuple[int, int] | None = None
+    """robomimic: where the hand input sits in `actions` (default: by action size, see robomimic_source)."""
+    push_to_hub: bool = False
+    private: bool = False
+    branch: str | None = None
+    progress: bool = True
+
+
+@dataclass
+class PlannedEpisode:
+    index: int
+    """Position in the ordered list of all input episodes (what `--episodes` selects)."""
+    file: str
+    demo: str
+    kind: str
+    task: str
+    length: int
+
+
+@dataclass
+class ConversionResult:
+    root: Path
+    episodes: int
+    frames: int
+    skipped: list[Problem]
+    report: dict
+    exit_code: int
+
+
+# ---- reading one episode (in a worker or in this process)
+_READERS: dict = {}
+
+
+def _reader(kind: str, source: SourceFile, hand: str, cameras: dict, image_size: int, hand_slice):
+    from lerobot_index.converters.robomimic_source import RobomimicReader
+    from lerobot_index.converters.robosuite_replay import RobosuiteReplayer
+
+    key = (str(source.path), kind)
+    if key not in _READERS:
+        if kind == ROBOSUITE:
+            _READERS[key] = RobosuiteReplayer(source, hand, cameras, image_size)
+        else:
+            _READERS[key] = RobomimicReader(source, hand, cameras, hand_slice)
+    return _READERS[key]
+
+
+def _close_readers() -> None:
+    for reader in _READERS.values():
+        if hasattr(reader, "close"):
+            reader.close()
+    _READERS.clear()
+
+
+def _episode_arrays(reader, kind: str, demo: h5py.Group):
+    """(observation.state, 12-D action, frame iterator) of one demo."""
+    if kind == ROBOSUITE:
+        states, actions = reader.read_demo(demo)
+        reader.load(demo, states)
+        obs_state, physical = reader.kinematics(states, actions)
+        return obs_state, physical, reader.frames(states)
+    data = reader.read_demo(demo)
+    return data["state"], data["action"], reader.frames(demo, data["images"], data["length"])
+
+
+def convert_episode(job: dict, on_frame=None) -> dict:
+    """Write one planned episode as a finished part; `{"ok": True, ...}` or `{"ok": False, "problem"}`."""
+    ep = PlannedEpisode(**job["episode"])
+    source = SourceFile(**{**job["source"], "path": Path(job["source"]["path"])})
+    hand = get_hand_model(job["hand"])
+    bounds = IntentBounds(*job["bounds"])
+    try:
+        reader = _reader(ep.kind, source, job["hand"], job["cameras"], job["image_size"], job["hand_slice"])
+        with h5py.File(ep.file, "r") as f:
+            obs_state, action, frames = _episode_arrays(reader, ep.kind, f["data"][ep.demo])
+            aperture = np.asarray(hand.aperture(action[:, 6:12].astype(np.float64), job["aperture"]))
+            numeric = {
+                STATE_KEY: obs_state.astype(np.float32),
+                HAND_HISTORY_KEY: hand_history(obs_state[:, 6:12]),
+                "action": action.astype(np.float32),
+                GAMMA_KEY: np.asarray(bounds.gamma(aperture), dtype=np.float32)[:, None],
+                APERTURE_KEY: aperture.astype(np.float32)[:, None],
+            }
+            summary = write_part(
+                Path(job["part_dir"]),
+                job["repo_id"],
+                job["fps"],
+                job["features"],
+                job["robot_type"],
+                ep.task,
+                numeric,
+                frames,
+                on_frame,
+            )
+    except EpisodeError as err:
+        return {"ok": False, "problem": Problem(ep.file, ep.demo, err.field, err.reason).to_dict()}
+    return {"ok": True, "index": ep.index, **summary}
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # workers share the cores: one BLAS thread each
+
+
+# ---- the conversion
+class Converter:
+    def __init__(self, inputs: list[str | Path], options: ConvertOptions):
+        self.inputs = inputs
+        self.opt = options
+        self.root = Path(options.root).resolve()
+        self.staging = self.root / STAGING_DIR
+        self.problems: list[Problem] = []
+
+    # (1) plan
+    def plan(self) -> dict:
+        paths = expand_inputs(self.inputs)
+        sources: list[SourceFile] = []
+        for path in paths:
+            source, problem = open_source(path)
+            if problem:
+                self.problems.append(problem)
+            else:
+                sources.append(source)
+        planned: list[PlannedEpisode] = []
+        apertures: dict[str, list[np.ndarray]] = {}
+        fps = self.opt.fps
+        hand = self.opt.hand
+        position = -1
+        selected = set(self.opt.episodes) if self.opt.episodes is not None else None
+        kept_sources = []
+        for source in tqdm(sources, desc="checking inputs", unit="file", disable=not self.opt.progress):
+            file_problem = self._check_file(source, fps, hand)
+            if file_problem:
+                position += len(source.demos)
+                self.problems.append(file_problem)
+                continue
+            hand = hand or self._hand(source)
+            fps = fps or self._fps(source)
+            kept_sources.append(source)
+            reader = _reader(
+                source.kind, source, hand, self.opt.cameras, self.opt.image_size, self.opt.hand_action_slice
+            )
+            task = self._task(source)
+            with h5py.File(source.path, "r") as f:
+                for demo in source.demos:
+                    position += 1
+                    if selected is not None and position not in selected:
+                        continue
+                    try:
+                        state, action, _ = self._checked_arrays(reader, source.kind, f["data"][demo])
+                    except EpisodeError as err:
+                        self.problems.append(Problem(str(source.path), demo, err.field, err.reason))
+                        continue
+                    q = action[:, 6:12].astype(np.float64)
+                    apertures.setdefault(task, []).append(
+                        np.asarray(get_hand_model(hand).aperture(q, self.opt.aperture))
+                    )
+                    planned.append(
+                        PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
+                    )
+        if self.opt.workers > 1:
+            _close_readers()  # workers build their own; free this process's simulators
+        if not planned:
+            raise SystemExit(self._summary_text([], 0) + "\nnothing to convert")
+        calibration = IntentCalibration.from_task_apertures(
+            hand,
+            self._embodiment(kept_sources[0], hand),
+            {task: np.concatenate(d) for task, d in apertures.items()},
+            hand_slice=(6, 12),
+            source="demonstrations (commanded hand targets, every frame)",
+            aperture=self.opt.aperture,
+        )
+        image_shapes = self._image_shapes(kept_sources, planned)
+        return {
+            "inputs": [{"path": str(s.path), "sha256": s.sha256, "kind": s.kind} for s in kept_sources],
+            "sources": {str(s.path): _source_dict(s) for s in kept_sources},
+            "options": _options_fingerprint(self.opt),
+            "fps": int(fps),
+            "hand": hand,
+            "robot_type": self._embodiment(kept_sources[0], hand),
+            "features": contract_features(get_hand_model(hand), image_shapes),
+            "calibration": calibration.to_dict(),
+            "episodes": [asdict(e) for e in planned],
+            "problems": [p.to_dict() for p in self.problems],
+        }
+
+    def _checked_arrays(self, reader, kind: str, demo: h5py.Group):
+        if kind == ROBOSUITE:
+            states, actions = reader.read_demo(demo)
+            return (
+                states,
+                np.concatenate([np.zeros((len(actions), 6)), reader.hand_targets(actions)], 1),
+                None,
+            )
+        data = reader.read_demo(demo)
+        return data["state"], data["action"], data["images"]
+
+    def _check_file(self, source: SourceFile, fps: int | None, hand: str | None) -> Problem | None:
+        from lerobot_index.converters.robosuite_replay import hand_of, recording_fps
+
+        file_hand = self.opt.hand or hand_of(source.env_kwargs)
+        if file_hand is None:
+            return Problem(
+                str(source.path), None, "gripper_types", "hand not recognised; pass --hand (fdh6, inspire)"
+            )
+        if hand is not None and file_hand != hand:
+            return Problem(str(source.path), None, "gripper_types", f"hand {file_hand}, dataset is {hand}")
+        rate = recording_fps(source.env_kwargs)
+        if fps is not None and rate != fps:
+            return Problem(
+                str(source.path),
+                None,
+                "control_freq",
+                f"recorded at {rate} Hz, dataset is {fps} fps (each step is one control step; convert "
+                "files of another rate into their own dataset)",
+            )
+        return None
+
+    def _hand(self, source: SourceFile) -> str:
+        from lerobot_index.converters.robosuite_replay import hand_of
+
+        return self.opt.hand or hand_of(source.env_kwargs)
+
+    def _fps(self, source: SourceFile) -> int:
+        from lerobot_index.converters.robosuite_replay import recording_fps
+
+        return recording_fps(source.env_kwargs)
+
+    def _task(self, source: SourceFile) -> str:
+        from lerobot_index.envs.tasks import TASKS
+
+        if self.opt.task_text:
+            return self.opt.task_text
+        return TASKS[source.env_name].instruction if source.env_name in TASKS else source.env_name
+
+    @staticmethod
+    def _embodiment(source: SourceFile, hand: str) -> str:
+        robots = source.env_kwargs.get("robots", "robot")
+        robot = robots[0] if isinstance(robots, list) else robots
+        return f"{robot}_{hand}"
+
+    def _image_shapes(self, sources: list[SourceFile], planned: list[PlannedEpisode]) -> dict:
+        size = self.opt.image_size
+        shapes = {role: (size, size, 3) for role in self.opt.cameras}
+        robomimic = [e for e in planned if e.kind != ROBOSUITE]
+        if robomimic:  # stored images keep their size: read it from the first episode
+            with h5py.File(robomimic[0].file, "r") as f:
+                obs = f["data"][robomimic[0].demo]["obs"]
+                shapes = {
+                    role: tuple(obs[f"{cam}_image"].shape[1:]) for role, cam in self.opt.cameras.items()
+                }
+        return shapes
+
+    # (2) parts
+    def _jobs(self, plan: dict) -> list[dict]:
+        jobs = []
+        for ep in plan["episodes"]:
+            bounds = IntentBounds.from_dict(plan["calibration"]["bounds"][ep["task"]])
+            jobs.append(
+                {
+                    "episode": ep,
+                    "source": plan["sources"][ep["file"]],
+                    "hand": plan["hand"],
+                    "bounds": (bounds.d_min, bounds.d_max),
+                    "cameras": self.opt.cameras,
+                    "image_size": self.opt.image_size,
+                    "hand_slice": self.opt.hand_action_slice,
+                    "aperture": self.opt.aperture,
+                    "part_dir": str(self._part_dir(ep["index"])),
+                    "repo_id": self.opt.repo_id,
+                    "fps": plan["fps"],
+                    "features": plan["features"],
+                    "robot_type": plan["robot_type"],
+                }
+            )
+        return jobs
+
+    def _part_dir(self, index: int) -> Path:
+        return self.staging / "parts" / f"episode_{index:06d}"
+
+    def _failed_file(self, index: int) -> Path:
+        return self.staging / "parts" / f"episode_{index:06d}.failed.json"
+
+    def write_parts(self, plan: dict) -> bool:
+        """Convert every episode without a finished part; False if interrupted (Ctrl-C)."""
+        jobs = [
+            j
+            for j in self._jobs(plan)
+            if part_done(Path(j["part_dir"])) is None
+            and not self._failed_file(j["episode"]["index"]).exists()
+        ]
+        total = sum(e["length"] for e in plan["episodes"])
+        done_frames = total - sum(j["episode"]["length"] for j in jobs)
+        bar = tqdm(
+            total=total, initial=done_frames, unit="frame", desc="converting", disable=not self.opt.progress
+        )
+        try:
+            if self.opt.workers <= 1:
+                for job in jobs:
+                    self._record(job, convert_episode(job, on_frame=lambda: bar.update(1)), bar, False)
+            else:
+                self._run_pool(jobs, bar)
+        except KeyboardInterrupt:
+            bar.close()
+            print("\ninterrupted: finishing the episodes converted so far", file=sys.stderr)
+            return False
+        bar.close()
+        return True
+
+    def _run_pool(self, jobs: list[dict], bar) -> None:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(self.opt.workers, mp_context=context, initializer=_init_worker) as pool:
+            pending = {pool.submit(convert_episode, job): job for job in jobs}
+            try:
+                while pending:
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in finished:
+                        self._record(pending.pop(future), future.result(), bar, True)
+            except KeyboardInterrupt:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+    def _record(self, job: dict, result: dict, bar, count_frames: bool) -> None:
+        index = job["episode"]["index"]
+        if result["ok"]:
+            if count_frames:
+                bar.update(result["frames"])
+        else:
+            problem = result["problem"]
+            self._failed_file(index).write_text(json.dumps(problem))
+            bar.write(f"skipped: {Problem(**problem)}")
+            bar.update(job["episode"]["length"] if count_frames else 0)
+
+    # (3) merge, describe, verify
+    def finish(self, plan: dict, complete: bool, started: float) -> ConversionResult:
+        from lerobot_index.converters.card import write_card
+        from lerobot_index.converters.verify import verify_dataset
+
+        converted, failed = [], []
+        for ep in plan["episodes"]:
+            failed_file = self._failed_file(ep["index"])
+            if part_done(self._part_dir(ep["index"])) is not None:
+                converted.append(ep)
+            elif failed_file.exists():
+                failed.append(Problem(**json.loads(failed_file.read_text())))
+        problems = [Problem(**p) for p in plan["problems"]] + failed
+        if converted:
+            merged = self.staging / "merged"
+            merge_parts([self._part_dir(e["index"]) for e in converted], self.opt.repo_id, merged)
+            install_dataset(merged, self.root, self.staging / "trash")
+            IntentCalibration.from_dict(
+                {**plan["calibration"], "extra": {**plan["calibration"]["extra"], "sources": plan["inputs"]}}
+            ).save(self.root)
+            verification = verify_dataset(self.root, self.opt.repo_id, [e["length"] for e in converted])
+        else:
+            verification = {"ok": False, "episodes": 0, "errors": ["no episode converted"]}
+        frames = sum(e["length"] for e in converted)
+        seconds = time.time() - started
+        status = "complete" if complete else "interrupted"
+        report = {
+            "status": status,
+            "repo_id": self.opt.repo_id,
+            "inputs": plan["inputs"],
+            "options": plan["options"],
+            "fps": plan["fps"],
+            "hand": plan["hand"],
+            "converted": [
+                {"dataset_episode": i, "file": e["file"], "episode": e["demo"], "frames": e["length"]}
+                for i, e in enumerate(converted)
+            ],
+            "skipped": [p.to_dict() for p in problems],
+            "not_yet_converted": len(plan["episodes"]) - len(converted) - len(failed),
+            "verification": verification,
+            "frames": frames,
+            "seconds": round(seconds, 1),
+            "versions": _versions(),
+        }
+        (self.root / "meta").mkdir(parents=True, exist_ok=True)
+        (self.root / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
+        if converted:
+            write_card(self.root, self.opt.repo_id, report, plan["calibration"])
+        if complete:
+            shutil.rmtree(self.staging, ignore_errors=True)
+        if complete and not problems and verification["ok"]:
+            code = EXIT_OK
+        elif not complete:
+            code = EXIT_INTERRUPTED
+        elif problems:
+            code = EXIT_SKIPPED
+        else:
+            code = EXIT_UNVERIFIED
+        print(self._summary_text(converted, seconds, problems, verification, status))
+        return ConversionResult(self.root, len(converted), frames, problems, report, code)
+
+    def _summary_text(self, converted, seconds, problems=None, verification=None, status="") -> str:
+        problems = self.problems if problems is None else problems
+        frames = sum(e["length"] for e in converted)
+        lines = [
+            f"{status or 'conversion'}: {len(converted)} episodes, {frames} frames -> {self.root}"
+            + (f" in {seconds:.0f} s ({frames / max(seconds, 1e-9):.1f} frames/s)" if seconds else "")
+        ]
+        if problems:
+            lines.append(f"skipped {len(problems)}:")
+            lines += [f"  - {p}" for p in problems]
+        if verification is not None and not verification["ok"]:
+            lines.append("verification FAILED:")
+            lines += [f"  - {e}" for e in verification["errors"]]
+        return "\n".join(lines)
+
+    # ---- resume bookkeeping
+    def check_root(self) -> dict | None:
+        """The finished report if this exact conversion is already complete at root; raises when root holds
+        something this conversion must not touch."""
+        report_path = self.root / REPORT_FILE
+        has_dataset = (self.root / "meta" / "info.json").exists()
+        if self.staging.exists():
+            if not self.opt.resume:
+                raise FileExistsError(
+                    f"{self.root} holds an interrupted conversion; rerun with --resume to continue it"
+                )
+            return None
+        if has_dataset:
+            report = json.loads(report_path.read_text()) if report_path.exists() else None
+            if report and report.get("status") == "complete" and self.opt.resume:
+                return report
+            raise FileExistsError(
+                f"{self.root} already holds a dataset; it is never overwritten: choose another --root"
+            )
+        return None
+
+    def load_or_write_plan(self, plan: dict) -> dict:
+        path = self.staging / "plan.json"
+        if path.exists():
+            old = json.loads(path.read_text())
+            if old["inputs"] != plan["inputs"] or old["options"] != plan["options"]:
+                raise ValueError(
+                    f"--resume: inputs or options differ from the interrupted conversion at {self.root} "
+                    f"(was {old['inputs']} {old['options']})"
+                )
+            return old  # the same calibration and episode list as before the interruption
+        self.staging.mkdir(parents=True, exist_ok=True)
+        (self.staging / "parts").mkdir(exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(plan, indent=1))
+        os.replace(tmp, path)  # atomic: a kill leaves no half-written plan
+        return plan
+
+
+def convert(inputs: list[str | Path], options: ConvertOptions) -> ConversionResult:
+    """Convert `inputs` (files, directories, globs) into the dataset at `options.root`."""
+    started = time.time()
+    converter = Converter(inputs, options)
+    finished = converter.check_root()
+    if finished is not None:
+        print(f"{converter.root}: already converted ({len(finished['converted'])} episodes)")
+        code = EXIT_SKIPPED if finished["skipped"] else EXIT_OK
+        skipped = [Problem(**p) for p in finished["skipped"]]
+        return ConversionResult(
+            converter.root, len(finished["converted"]), finished["frames"], skipped, finished, code
+        )
+    plan = converter.load_or_write_plan(converter.plan())
+    complete = converter.write_parts(plan)
+    _close_readers()
+    result = converter.finish(plan, complete, started)
+    if options.push_to_hub and complete:
+        push(result.root, options, result.report)
+    return result
+
+
+def push(root: Path, options: ConvertOptions, report: dict) -> None:
+    """Upload with LeRobot's own `push_to_hub` (dataset card regenerated with our provenance)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot_index.converters.card import provenance_markdown
+
+    dataset = LeRobotDataset(options.repo_id, root=root, video_backend="pyav")
+    dataset.push_to_hub(
+        branch=options.branch,
+        private=options.private,
+        tags=["lerobot_index", "InDex", "dexterous", "robosuite"],
+        license="apache-2.0",
+        dataset_description=provenance_markdown(report),
+    )
+
+
+def _source_dict(source: SourceFile) -> dict:
+    return {
+        "path": str(source.path),
+        "kind": source.kind,
+        "env_name": source.env_name,
+        "env_kwargs": source.env_kwargs,
+        "demos": source.demos,
+        "sha256": source.sha256,
+        "attrs": source.attrs,
+    }
+
+
+def _options_fingerprint(opt: ConvertOptions) -> dict:
+    """The options that shape the data (progress, workers and hub flags do not)."""
+    return {
+        "repo_id": opt.repo_id,
+        "fps": opt.fps,
+        "image_size": opt.image_size,
+        "cameras": opt.cameras,
+        "hand": opt.hand,
+        "task_text": opt.task_text,
+        "aperture": opt.aperture,
+        "episodes": opt.episodes,
+        "hand_action_slice": list(opt.hand_action_slice) if opt.hand_action_slice else None,
+    }
+
+
+def _versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for dist in ("lerobot_policy_index", "lerobot", "robosuite", "mujoco", "h5py", "numpy"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = None
+    return out

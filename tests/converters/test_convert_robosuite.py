@@ -1,0 +1,175 @@
+"""robosuite demo.hdf5 -> LeRobotDataset: what the converted data means, checked independently."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from lerobot_index.converters.convert import EXIT_OK, convert, push
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.intent import IntentCalibration, get_hand_model
+from tests.converters.conftest import FOREIGN_ROBOSUITE, IMAGE_SIZE, options
+
+
+def _load(root):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset("local/lift", root=root, video_backend="pyav")
+
+
+def _column(ds, key):
+    return np.stack(ds.hf_dataset.with_format("numpy")[key])
+
+
+def _episode_rows(ds, key, episode):
+    index = np.asarray(ds.hf_dataset.with_format("numpy")["episode_index"])
+    return _column(ds, key)[index == episode]
+
+
+def _source_lengths(path):
+    with h5py.File(path) as f:
+        return [len(f["data"][d]["actions"]) for d in sorted(f["data"], key=lambda n: int(n.split("_")[1]))]
+
+
+def test_converted_dataset_loads_with_one_row_and_frame_per_recorded_step(converted, lift_demos):
+    ds = _load(converted.root)
+    lengths = _source_lengths(lift_demos)
+    assert converted.exit_code == EXIT_OK
+    assert ds.meta.total_episodes == len(lengths)
+    assert [int(ds.meta.episodes[i]["length"]) for i in range(len(lengths))] == lengths
+    last = ds[len(ds) - 1]  # decodes the last video frame of both cameras
+    assert last["observation.images.global"].shape == (3, IMAGE_SIZE, IMAGE_SIZE)
+    assert converted.report["verification"]["ok"], converted.report["verification"]
+
+
+def test_actions_equal_an_independent_conversion_of_the_recorded_robosuite_actions(converted, lift_demos):
+    """Recompute the contract action from the file alone with raw robosuite/MuJoCo calls: arm input × the
+    controller's output_max (from env_info), rotated from the OSC site frame to robot0_base; hand input
+    through the gripper's own `format_action` and the actuators' ctrlrange, read at each named joint."""
+    import robosuite as suite
+
+    with h5py.File(lift_demos) as f:
+        info = json.loads(f["data"].attrs["env_info"])
+        demo = f["data/demo_1"]
+        states, actions = demo["states"][()], demo["actions"][()]
+        env = suite.make(**info, has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False)
+        env.reset()
+        env.reset_from_xml_string(env.edit_model_xml(demo.attrs["model_file"]))
+    output_max = np.asarray(info["controller_configs"]["body_parts"]["right"]["output_max"], dtype=float)
+    split = env.robots[0].composite_controller._action_split_indexes
+    gripper = env.robots[0].gripper["right"]
+    model = env.sim.model
+    actuators = [model.actuator_name2id(a) for a in gripper.actuators]
+    low, high = model.actuator_ctrlrange[actuators].T
+    joint_actuator = [
+        next(k for k, a in enumerate(actuators) if model.actuator_trnid[a, 0] == model.joint_name2id(name))
+        for name in (gripper.naming_prefix + j for j in get_hand_model("fdh6").joint_names)
+    ]
+    expected = np.zeros((len(actions), 12))
+    for t, (state, action) in enumerate(zip(states, actions, strict=True)):
+        env.sim.set_state_from_flattened(state)
+        env.sim.forward()
+        osc_to_base = env.sim.data.get_body_xmat("robot0_base").T @ env.sim.data.get_site_xmat(
+            "robot0_right_center"
+        )
+        arm = action[slice(*split["right"])] * output_max
+        expected[t, :3] = osc_to_base @ arm[:3]
+        expected[t, 3:6] = osc_to_base @ arm[3:]
+        formatted = gripper.format_action(action[slice(*split["right_gripper"])])
+        ctrl = (high + low) / 2 + (high - low) / 2 * formatted
+        expected[t, 6:] = ctrl[joint_actuator]
+    env.close()
+    got = _episode_rows(_load(converted.root), "action", 0)
+    np.testing.assert_allclose(got, expected, atol=1e-5)
+
+
+def test_gamma_column_is_the_intent_api_gamma_of_the_action_hand_joints(converted):
+    ds = _load(converted.root)
+    calibration = IntentCalibration.load(converted.root)
+    action = _column(ds, "action").astype(np.float64)
+    aperture = get_hand_model("fdh6").aperture(action[:, 6:12], calibration.aperture)
+    expected = calibration.bounds_for("lift the red cube").gamma(aperture)
+    np.testing.assert_allclose(_column(ds, "index.gamma").reshape(-1), expected, atol=1e-5)
+    np.testing.assert_allclose(_column(ds, "index.aperture").reshape(-1), aperture, atol=1e-6)
+
+
+def test_hand_history_holds_the_last_three_measured_hand_states_oldest_first(converted):
+    ds = _load(converted.root)
+    hand = _episode_rows(ds, "observation.state", 0)[:, 6:12]
+    history = _episode_rows(ds, "observation.hand_history", 0)
+    np.testing.assert_array_equal(history[0], np.tile(hand[0], 3))  # edge-padded at the start
+    np.testing.assert_array_equal(history[5], np.concatenate([hand[3], hand[4], hand[5]]))
+
+
+def test_state_is_measured_from_the_replayed_simulator_state(converted, lift_demos):
+    """observation.state's hand part is the recorded qpos of the actuated hand joints."""
+    import mujoco
+
+    with h5py.File(lift_demos) as f:
+        demo = f["data/demo_1"]
+        model = mujoco.MjModel.from_xml_string(
+            demo.attrs["model_file"].replace(FOREIGN_ROBOSUITE, _robosuite_dir())
+        )
+        states = demo["states"][()]
+    hand = get_hand_model("fdh6")
+    adr = [model.jnt_qposadr[model.joint(f"gripper0_right_{j}").id] for j in hand.joint_names]
+    state = _episode_rows(_load(converted.root), "observation.state", 0)
+    np.testing.assert_allclose(state[:, 6:12], states[:, 1 + np.asarray(adr)], atol=1e-6)
+
+
+def _robosuite_dir() -> str:
+    import os
+
+    import robosuite
+
+    return os.path.dirname(robosuite.__file__)
+
+
+def test_recording_from_another_machine_converts_with_its_asset_paths_rewritten(converted, lift_demos):
+    with h5py.File(lift_demos) as f:
+        assert FOREIGN_ROBOSUITE in f["data/demo_1"].attrs["model_file"]
+    assert converted.episodes == 2 and not converted.skipped
+
+
+def test_calibration_and_card_say_how_the_dataset_was_made(converted, lift_demos):
+    calibration = json.loads((converted.root / "meta/index_intent.json").read_text())
+    assert calibration["hand"] == "fdh6" and calibration["aperture"] == "signed"
+    assert calibration["extra"]["sources"][0]["sha256"] == converted.report["inputs"][0]["sha256"]
+    card = (converted.root / "README.md").read_text()
+    assert converted.report["inputs"][0]["sha256"] in card and "lerobot-index convert" in card
+
+
+def test_absolute_arm_controller_recording_gets_eef_deltas_from_consecutive_states(demo_copy, tmp_path):
+    with h5py.File(demo_copy, "a") as f:
+        info = json.loads(f["data"].attrs["env_info"])
+        info["controller_configs"]["body_parts"]["right"]["input_type"] = "absolute"
+        f["data"].attrs["env_info"] = json.dumps(info)
+    result = convert([demo_copy], options(tmp_path / "abs", episodes=[0], cameras={"global": "agentview"}))
+    ds = _load(result.root)
+    state, action = _column(ds, "observation.state"), _column(ds, "action")
+    np.testing.assert_allclose(action[:-1, :3], state[1:, :3] - state[:-1, :3], atol=1e-6)
+    rot = Rotation.from_rotvec(state[:, 3:6].astype(np.float64)).as_matrix()
+    delta = Rotation.from_matrix(rot[1:] @ np.transpose(rot[:-1], (0, 2, 1))).as_rotvec()
+    np.testing.assert_allclose(action[:-1, 3:6], delta, atol=1e-5)
+
+
+def test_push_to_hub_hands_the_dataset_to_lerobots_push_with_our_card(converted, monkeypatch):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    calls = []
+    monkeypatch.setattr(LeRobotDataset, "push_to_hub", lambda self, **kw: calls.append((self.repo_id, kw)))
+    opts = options(converted.root, push_to_hub=True, private=True, branch="v1")
+    push(converted.root, opts, converted.report)
+    ((repo_id, kwargs),) = calls
+    assert repo_id == "local/lift" and kwargs["private"] is True and kwargs["branch"] == "v1"
+    assert converted.report["inputs"][0]["sha256"] in kwargs["dataset_description"]
+
+
+def test_existing_dataset_at_root_is_never_overwritten(converted):
+    before = sorted(p.relative_to(converted.root) for p in converted.root.rglob("*"))
+    with pytest.raises(FileExistsError, match="never overwritten"):
+        convert([converted.report["inputs"][0]["path"]], options(converted.root))
+    assert sorted(p.relative_to(converted.root) for p in converted.root.rglob("*")) == before
