@@ -1,0 +1,123 @@
+"""robomimic-style HDF5 (images already rendered) converts without a simulator, images taken as stored."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from lerobot_index.converters.convert import EXIT_OK, convert
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.envs.dex_sim import PALM_DOWN
+from lerobot_index.intent import get_hand_model
+from tests.converters.conftest import options
+
+T, SIZE = 24, 48
+
+
+def _smooth_images(rng, shift):
+    """Gradients (video codecs keep them nearly exact, unlike noise), one per step."""
+    y, x = np.mgrid[0:SIZE, 0:SIZE]
+    frames = [
+        np.stack([(x * 4 + t * shift) % 256, (y * 4) % 256, np.full_like(x, 40 + 5 * t)], -1)
+        for t in range(T)
+    ]
+    return np.asarray(frames, dtype=np.uint8)
+
+
+@pytest.fixture(scope="module")
+def robomimic_file(tmp_path_factory):
+    rng = np.random.default_rng(0)
+    path = tmp_path_factory.mktemp("robomimic") / "image.hdf5"
+    hand = get_hand_model("fdh6")
+    env_args = {
+        "env_name": "Lift",
+        "type": 1,
+        "env_kwargs": {
+            "robots": ["GR1FixedLowerBody"],
+            "gripper_types": [["FourierRightHand", "FourierLeftHand"]],
+            "control_freq": 20,
+        },
+    }
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        data.attrs["env_args"] = json.dumps(env_args)
+        for d in range(2):
+            obs = data.create_group(f"demo_{d}/obs")
+            obs["agentview_image"] = _smooth_images(rng, 3 + d)
+            obs["robot0_eye_in_right_hand_image"] = _smooth_images(rng, 7)
+            obs["robot0_base_to_right_eef_pos"] = np.cumsum(rng.normal(0, 0.01, (T, 3)), 0) + [0.4, -0.2, 0.1]
+            rot = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.02, (T, 3)), 0)) * Rotation.from_matrix(
+                PALM_DOWN
+            )
+            obs["robot0_base_to_right_eef_quat_site"] = rot.as_quat()  # xyzw, robosuite's convention
+            full = np.zeros((T, len(hand.mjcf_joint_names)))
+            full[:, [hand.mjcf_joint_names.index(j) for j in hand.joint_names]] = rng.uniform(0, 1, (T, 6))
+            obs["robot0_right_gripper_qpos"] = full
+            data[f"demo_{d}/actions"] = rng.uniform(-1, 1, (T, 30))
+    return path
+
+
+@pytest.fixture(scope="module")
+def robomimic_converted(robomimic_file, tmp_path_factory):
+    import robosuite
+
+    def no_simulator(*args, **kwargs):
+        raise AssertionError("robomimic conversion must not build a simulator")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(robosuite, "make", no_simulator)
+        return convert([robomimic_file], options(tmp_path_factory.mktemp("rm") / "ds"))
+
+
+def _rows(root, key, episode=0):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    ds = LeRobotDataset("local/lift", root=root, video_backend="pyav")
+    table = ds.hf_dataset.with_format("numpy")
+    index = np.asarray(table["episode_index"])
+    return ds, np.stack(table[key])[index == episode]
+
+
+def test_robomimic_converts_without_a_simulator_at_the_recorded_rate(robomimic_converted):
+    assert robomimic_converted.exit_code == EXIT_OK and robomimic_converted.episodes == 2
+    assert robomimic_converted.report["fps"] == 20
+
+
+def test_robomimic_images_are_the_stored_images(robomimic_converted, robomimic_file):
+    ds, _ = _rows(robomimic_converted.root, "action")
+    frame = ds[5]["observation.images.global"].numpy()  # (3, H, W) in [0, 1]
+    with h5py.File(robomimic_file) as f:
+        stored = f["data/demo_0/obs/agentview_image"][5]
+    assert frame.shape == (3, SIZE, SIZE)
+    assert np.abs(frame.transpose(1, 2, 0) * 255 - stored).mean() < 4  # lossy video, same picture
+
+
+def test_robomimic_state_is_the_base_frame_pose_and_actuated_hand_joints(robomimic_converted, robomimic_file):
+    _, state = _rows(robomimic_converted.root, "observation.state")
+    hand = get_hand_model("fdh6")
+    with h5py.File(robomimic_file) as f:
+        obs = f["data/demo_0/obs"]
+        pos = obs["robot0_base_to_right_eef_pos"][()]
+        rot = Rotation.from_quat(obs["robot0_base_to_right_eef_quat_site"][()]).as_matrix()
+        qpos = obs["robot0_right_gripper_qpos"][()]
+    np.testing.assert_allclose(state[:, :3], pos, atol=1e-6)
+    np.testing.assert_allclose(state[:, 3:6], Rotation.from_matrix(rot @ PALM_DOWN.T).as_rotvec(), atol=1e-5)
+    np.testing.assert_allclose(
+        state[:, 6:], qpos[:, [hand.mjcf_joint_names.index(j) for j in hand.joint_names]], atol=1e-6
+    )
+
+
+def test_robomimic_actions_are_measured_eef_deltas_and_commanded_hand_joints(
+    robomimic_converted, robomimic_file
+):
+    _, action = _rows(robomimic_converted.root, "action")
+    _, state = _rows(robomimic_converted.root, "observation.state")
+    with h5py.File(robomimic_file) as f:
+        recorded = f["data/demo_0/actions"][()]
+    np.testing.assert_allclose(action[:-1, :3], np.diff(state[:, :3], axis=0), atol=1e-6)
+    np.testing.assert_allclose(action[-1, :6], 0.0)  # no next_obs stored: the last delta is zero
+    hand = get_hand_model("fdh6")
+    np.testing.assert_allclose(action[:, 6:], hand.normalized_to_joints(recorded[:, 18:24]), atol=1e-6)
