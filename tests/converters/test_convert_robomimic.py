@@ -48,7 +48,9 @@ def robomimic_file(tmp_path_factory):
             obs = data.create_group(f"demo_{d}/obs")
             obs["agentview_image"] = _smooth_images(rng, 3 + d)
             obs["robot0_eye_in_right_hand_image"] = _smooth_images(rng, 7)
-            obs["robot0_base_to_right_eef_pos"] = np.cumsum(rng.normal(0, 0.01, (T, 3)), 0) + [0.4, -0.2, 0.1]
+            obs["robot0_base_to_right_eef_pos"] = np.cumsum(rng.normal(0, 0.01, (T, 3)), 0) + np.array(
+                [0.4, -0.2, 0.1]
+            )
             rot = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.02, (T, 3)), 0)) * Rotation.from_matrix(
                 PALM_DOWN
             )
