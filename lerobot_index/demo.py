@@ -79,10 +79,38 @@ def _collect_stage(stage_dir: Path, quick: bool) -> dict:
     return collect("Lift", "fdh6", episodes=3 if quick else 50, out=stage_dir / "lift_fdh6.hdf5", seed=0)
 
 
+DEMO_REPO_ID = "local/index_demo_lift"
+
+
+def demo_dataset_root(output_dir: Path) -> Path:
+    return output_dir / "convert" / "dataset"
+
+
+def _convert_stage(stage_dir: Path, quick: bool) -> dict:
+    """The collected demo.hdf5 -> LeRobotDataset v3 with γ (signed aperture: the scripted FDH-6 top pinch
+    closes with the thumb under the palm, where the paper's d_v carries no timing; see README)."""
+    from lerobot_index.converters.convert import EXIT_OK, ConvertOptions, convert
+
+    source = stage_dir.parent / "collect" / "lift_fdh6.hdf5"
+    options = ConvertOptions(
+        repo_id=DEMO_REPO_ID,
+        root=demo_dataset_root(stage_dir.parent),
+        aperture="signed",
+        workers=1 if quick else 2,
+        resume=True,  # a rerun after an interruption continues it
+    )
+    result = convert([source], options)
+    if result.exit_code != EXIT_OK:
+        raise RuntimeError(
+            f"conversion of {source} did not complete (exit {result.exit_code}); see its report"
+        )
+    return {"episodes": result.episodes, "frames": result.frames, "root": str(result.root)}
+
+
 STAGES: list[Stage] = [
     Stage("hand_intent", _hand_intent_stage),
     Stage("collect", _collect_stage),
-    Stage("convert", None, "HDF5 -> LeRobotDataset v3 with γ (issue: converters)"),
+    Stage("convert", _convert_stage),
     Stage("train_stage1", None, "tiny InDex Stage 1 with lerobot-train (issue: InDexPolicy)"),
     Stage("train_stage2", None, "tiny InDex Stage 2 diffusion hand decoder (issue: InDexPolicy)"),
     Stage("eval", None, "lerobot-index eval of the trained policy (needs the trained policy)"),
