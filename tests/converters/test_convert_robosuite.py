@@ -173,3 +173,22 @@ def test_existing_dataset_at_root_is_never_overwritten(converted):
     with pytest.raises(FileExistsError, match="never overwritten"):
         convert([converted.report["inputs"][0]["path"]], options(converted.root))
     assert sorted(p.relative_to(converted.root) for p in converted.root.rglob("*")) == before
+
+
+def test_recording_control_rate_becomes_the_dataset_fps(demo_copy, tmp_path):
+    with h5py.File(demo_copy, "a") as f:
+        info = json.loads(f["data"].attrs["env_info"])
+        f["data"].attrs["env_info"] = json.dumps({**info, "control_freq": 20})
+    result = convert([demo_copy], options(tmp_path / "20hz", episodes=[0], cameras={"global": "agentview"}))
+    assert result.report["fps"] == 20 and _load(result.root).meta.fps == 20
+
+
+def test_fps_that_contradicts_the_recording_rate_is_reported_not_applied(lift_demos, tmp_path):
+    with pytest.raises(SystemExit, match="recorded at 30 Hz, dataset is 20 fps"):
+        convert([lift_demos], options(tmp_path / "wrong", fps=20))
+
+
+def test_camera_missing_from_the_recording_is_reported_with_the_available_ones(lift_demos, tmp_path):
+    result = convert([lift_demos], options(tmp_path / "nocam", episodes=[0], cameras={"global": "nope"}))
+    (problem,) = result.skipped
+    assert problem.field == "cameras" and "agentview" in problem.reason and result.episodes == 0
