@@ -82,6 +82,19 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     return convert(args.inputs, options).exit_code
 
 
+def _cmd_funnel(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.funnel_report import funnel_report, markdown
+
+    eval_dirs = {}
+    for item in args.evals:
+        name, sep, path = item.partition("=")
+        eval_dirs[name if sep else Path(item).name] = Path(path if sep else item)
+    table = funnel_report(eval_dirs, Path(args.output_dir))
+    print(markdown(table))
+    print(f"written to {args.output_dir}/funnel.md, funnel_table.json, funnel.png")
+    return 0
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
@@ -218,6 +231,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
     ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
     ev.set_defaults(func=_cmd_eval)
+
+    fun = sub.add_parser("funnel", help="the paper's reach/grasp/task table from eval folders, with a plot")
+    fun.add_argument("evals", nargs="+", help="`lerobot-index eval` output folders, optionally NAME=FOLDER")
+    fun.add_argument("--output-dir", default="outputs/funnel")
+    fun.set_defaults(func=_cmd_funnel)
 
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)
