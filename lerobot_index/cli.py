@@ -82,14 +82,29 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     return convert(args.inputs, options).exit_code
 
 
+def _named_dirs(items: list[str]) -> dict[str, Path]:
+    """["NAME=FOLDER" or "FOLDER", ...] -> {name: folder} (a bare folder is named after itself)."""
+    named = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        named[name if sep else Path(item).name] = Path(path if sep else item)
+    return named
+
+
+def _cmd_contact_aligned(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.contact_aligned import contact_aligned_report
+
+    summaries = contact_aligned_report(_named_dirs(args.evals), Path(args.output_dir), args.window, args.hand)
+    for name, s in summaries.items():
+        print(f"{name}: {s['rollouts']} rollouts aligned, {s['without_contact']} without contact")
+    print(f"written to {args.output_dir}/contact_aligned.png, contact_aligned.json")
+    return 0
+
+
 def _cmd_funnel(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.funnel_report import funnel_report, markdown
 
-    eval_dirs = {}
-    for item in args.evals:
-        name, sep, path = item.partition("=")
-        eval_dirs[name if sep else Path(item).name] = Path(path if sep else item)
-    table = funnel_report(eval_dirs, Path(args.output_dir))
+    table = funnel_report(_named_dirs(args.evals), Path(args.output_dir))
     print(markdown(table))
     print(f"written to {args.output_dir}/funnel.md, funnel_table.json, funnel.png")
     return 0
@@ -236,6 +251,15 @@ def build_parser() -> argparse.ArgumentParser:
     fun.add_argument("evals", nargs="+", help="`lerobot-index eval` output folders, optionally NAME=FOLDER")
     fun.add_argument("--output-dir", default="outputs/funnel")
     fun.set_defaults(func=_cmd_funnel)
+
+    ca = sub.add_parser(
+        "contact-aligned", help="γ̂, closure and contacts aligned to first contact, with a plot"
+    )
+    ca.add_argument("evals", nargs="+", help="`lerobot-index eval` output folders, optionally NAME=FOLDER")
+    ca.add_argument("--output-dir", default="outputs/contact_aligned")
+    ca.add_argument("--window", type=int, default=60, help="control steps before and after first contact")
+    ca.add_argument("--hand", default="fdh6")
+    ca.set_defaults(func=_cmd_contact_aligned)
 
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)

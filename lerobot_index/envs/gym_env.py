@@ -166,6 +166,7 @@ class RobosuiteDexEnv(gym.Env):
                 "grasp": funnel["grasp"],
                 "is_success": funnel["is_success"],
                 "eef_pos": [round(float(x), 5) for x in info["eef_pos"]],
+                "hand_q": [round(float(x), 4) for x in obs["agent_pos"][6:12]],
                 "action_clipped": mapped.clipped,
             }
         )
