@@ -101,6 +101,14 @@ def _cmd_contact_aligned(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_viz(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.viz import record_dataset_episode
+
+    out = record_dataset_episode(args.repo_id, Path(args.root), args.episode, Path(args.output))
+    print(f"rerun recording written to {out}; open it with: rerun {out}")
+    return 0
+
+
 def _cmd_funnel(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.funnel_report import funnel_report, markdown
 
@@ -260,6 +268,13 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--window", type=int, default=60, help="control steps before and after first contact")
     ca.add_argument("--hand", default="fdh6")
     ca.set_defaults(func=_cmd_contact_aligned)
+
+    viz = sub.add_parser("viz", help="a rerun recording of a dataset episode (cameras, EEF path, hand, γ)")
+    viz.add_argument("--repo-id", required=True)
+    viz.add_argument("--root", required=True)
+    viz.add_argument("--episode", type=int, default=0)
+    viz.add_argument("--output", default="outputs/viz/episode.rrd")
+    viz.set_defaults(func=_cmd_viz)
 
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)
