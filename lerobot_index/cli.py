@@ -101,6 +101,26 @@ def _cmd_contact_aligned(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep_gamma(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.sweep_gamma import sweep_gamma
+
+    offsets = tuple(int(x) for x in args.offsets.split(","))
+    results = sweep_gamma(
+        Path(args.policy_path),
+        Path(args.output_dir),
+        tasks=[t.strip() for t in args.tasks.split(",") if t.strip()],
+        n_episodes=args.n_episodes,
+        offsets=offsets,
+        seed=args.seed,
+        episode_length=args.episode_length,
+    )
+    for task, by_offset in results["tasks"].items():
+        rates = ", ".join(f"{k}: {100 * (v['SR_task'] or 0):.0f}%" for k, v in by_offset.items())
+        print(f"{task}: {rates}")
+    print(f"written to {args.output_dir}/sweep.json, sweep.png")
+    return 0
+
+
 def _cmd_viz(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.viz import record_dataset_episode
 
@@ -268,6 +288,16 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--window", type=int, default=60, help="control steps before and after first contact")
     ca.add_argument("--hand", default="fdh6")
     ca.set_defaults(func=_cmd_contact_aligned)
+
+    sw = sub.add_parser("sweep-gamma", help="task success vs a shift of γ̂ (the paper's timing intervention)")
+    sw.add_argument("--policy-path", required=True, help="an InDex pretrained_model/ folder")
+    sw.add_argument("--tasks", default="Lift")
+    sw.add_argument("--n-episodes", type=int, default=50, help="per task and offset (same seeds for all)")
+    sw.add_argument("--offsets", default=",".join(str(k) for k in range(-12, 13, 3)))
+    sw.add_argument("--seed", type=int, default=1000)
+    sw.add_argument("--episode-length", type=int, default=None)
+    sw.add_argument("--output-dir", default="outputs/sweep_gamma")
+    sw.set_defaults(func=_cmd_sweep_gamma)
 
     viz = sub.add_parser("viz", help="a rerun recording of a dataset episode (cameras, EEF path, hand, γ)")
     viz.add_argument("--repo-id", required=True)

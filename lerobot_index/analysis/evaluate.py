@@ -43,6 +43,8 @@ class EvalSettings:
     """None = the checkpoint's device if available, else CPU."""
     env_overrides: dict = field(default_factory=dict)
     """Extra RobosuiteDexEnvConfig fields (e.g. torso_pitch)."""
+    policy_overrides: dict = field(default_factory=dict)
+    """Policy config fields set after loading the checkpoint (e.g. InDex's `gamma_shift`)."""
 
 
 def _image_size(policy_cfg) -> int:
@@ -84,6 +86,10 @@ def evaluate_policy(settings: EvalSettings) -> dict:
     policy_cfg = PreTrainedConfig.from_pretrained(path)
     policy_cfg.pretrained_path = path
     policy_cfg.device = settings.device or ("cuda" if torch.cuda.is_available() else "cpu")
+    for name, value in settings.policy_overrides.items():
+        if not hasattr(policy_cfg, name):
+            raise ValueError(f"policy type {policy_cfg.type!r} has no config field {name!r}")
+        setattr(policy_cfg, name, value)
 
     episodes: list[dict] = []
     policy = preprocessor = postprocessor = None
