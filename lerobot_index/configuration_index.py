@@ -1,0 +1,275 @@
+"""`IndexConfig`: the LeRobot policy type `index` (`lerobot-train --policy.type=index`).
+
+InDex factorises a 12-D dexterous action `[a_eef(6), q_hand(6)]` into Stage 1 (a flow-matching head over
+the 7-D chunk `[a_eef, s_γ]`, hosted by a backbone) and Stage 2 (a conditional diffusion decoder for the
+8×6 hand chunk, conditioned on the *predicted* Stage-1 chunks). The paper's baselines and ablations are
+switches of this one config (`head`, `use_gamma`, `vision_only`, `hand_decoder`, `stage`); each has a
+preset in `policies_configs/`.
+
+Importing this module registers the type; it imports no model code (LeRobot imports `modeling_index` and
+`processor_index` by name when it needs them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamWConfig
+from lerobot.optim.schedulers import ConstantWithWarmupSchedulerConfig
+
+EEF_DIMS = 6
+"""action[:6]: EEF translation delta (m) and axis-angle rotation delta (rad)."""
+HAND_DIMS = 6
+"""action[6:12]: hand joint targets (rad)."""
+HAND_HISTORY_KEY = "observation.hand_history"
+"""The 3-step hand joint history (18-D), the paper's q_hist."""
+
+STAGES = ("1", "2", "joint")
+HEADS = ("index", "native", "direct_projection")
+HAND_DECODERS = ("diffusion", "mlp")
+BACKBONES = ("tiny",)
+NOISE_SCHEDULERS = ("DDPM", "DDIM")
+
+
+@PreTrainedConfig.register_subclass("index")
+@dataclass
+class IndexConfig(PreTrainedConfig):
+    """Configuration of the InDex policy and its variants. Defaults are the paper's full model on the
+    embedded `tiny` backbone (trains on a CPU in minutes)."""
+
+    # --- Inputs and chunking -------------------------------------------------------------------------
+    n_obs_steps: int = 1
+    """Observation frames per query. Only 1: proprioceptive history comes in `observation.hand_history`."""
+    horizon: int = 8
+    """Predicted chunk length H (control steps) of both stages."""
+    n_action_steps: int = 6
+    """Actions of each chunk executed before the next query (the paper: 6 of 8 at 30 Hz)."""
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MEAN_STD,
+            # [-1, 1]: the DDPM decoder clips its samples to this range (Diffusion Policy's convention).
+            "ACTION": NormalizationMode.MIN_MAX,
+        }
+    )
+    """Normalisation per feature type. Both stages work in the normalised action space."""
+
+    hand: str = "fdh6"
+    """Hand model of the γ targets when the dataset has no `meta/index_intent.json` (its file wins)."""
+
+    # --- Variant switches (the paper's ablations) ----------------------------------------------------
+    head: str = "index"
+    """"index" (Stage 1 EEF–γ flow + Stage 2 hand decoder), "native" (one 12-D flow head with π0's
+    velocity loss, no γ, no decoder) or "direct_projection" (3-layer GELU MLP from the final hidden state
+    to the 12-D chunk, MSE)."""
+    use_gamma: bool = True
+    """Predict γ in Stage 1 and condition the decoder on γ̂ (False: the paper's "w/o γ")."""
+    vision_only: bool = False
+    """Decoder conditioned on z_VLA and q_hist only, without the Stage-1 chunks (the paper's
+    "Vision-only")."""
+    hand_decoder: str = "diffusion"
+    """Stage-2 decoder: "diffusion" (DDPM ε-prediction U-Net) or "mlp" (256-512-1024-512-256, MSE)."""
+
+    # --- Training stages -----------------------------------------------------------------------------
+    stage: str = "1"
+    """"1" (Stage-1 loss only), "2" (decoder loss; starts from a Stage-1 checkpoint) or "joint" (both
+    losses, all modules at `lr`: the paper's "Coupled" when trained from scratch)."""
+    stage1_checkpoint: str | None = None
+    """Stage 2 only: a `pretrained_model/` folder whose weights initialise a fresh run. Alternatively start
+    Stage 2 with `--policy.path=<stage-1 checkpoint> --policy.stage=2`."""
+    freeze_backbone_steps: int = 0
+    """Stage 1: backbone encoder frozen for this many optimizer steps (paper: 5k with a pretrained VLM;
+    0 for the `tiny` backbone, which starts from random weights)."""
+
+    # --- Backbone ------------------------------------------------------------------------------------
+    backbone: str = "tiny"
+    """Context encoder hosting the Stage-1 expert. Only "tiny" so far (pi05 / smolvla: later)."""
+    image_size: int | None = 64
+    """Cameras are resized to this square size before encoding; None keeps the dataset's size."""
+    vision_channels: tuple[int, ...] = (32, 64, 64)
+    """Conv channels per camera; the first two convs have stride 2, the others stride 1."""
+    spatial_keypoints: int = 32
+    """Spatial-softmax keypoints per camera (the image feature is their 2-D expected positions)."""
+    dim_model: int = 128
+    """Width of the context tokens, z_VLA and the Stage-1 expert."""
+    task_vocab_size: int = 512
+    """Hash buckets of the bag-of-words task embedding."""
+    dropout: float = 0.0
+    """Dropout in the Stage-1 expert's transformer layers."""
+
+    # --- Stage 1: EEF–γ flow head --------------------------------------------------------------------
+    expert_layers: int = 2
+    """Transformer layers of the Stage-1 action expert (context tokens + one token per chunk step)."""
+    expert_heads: int = 4
+    """Attention heads of the Stage-1 expert."""
+    expert_ff_dim: int = 256
+    """Feed-forward width of the Stage-1 expert."""
+    num_flow_steps: int = 10
+    """Euler steps from noise (t = 1) to the chunk (t = 0), in training (Stage 2) as in deployment."""
+    time_sampling_beta_alpha: float = 1.5
+    """π0's flow time t ~ Beta(α, β)·scale + offset: α."""
+    time_sampling_beta_beta: float = 1.0
+    """β of the time distribution."""
+    time_sampling_scale: float = 0.999
+    """Scale of the time distribution."""
+    time_sampling_offset: float = 0.001
+    """Offset of the time distribution (keeps t > 0, so x̂0 = x_t − t·v̂ stays well defined)."""
+    lambda_pos: float = 500.0
+    """Weight of ‖p* − p̂‖² (EEF translation, normalised space, on the clean estimate)."""
+    lambda_rot: float = 10.0
+    """Weight of ‖r* − r̂‖² (EEF rotation)."""
+    lambda_intent: float = 1.0
+    """Weight of BCE_logit(ŝ_γ, γ*)."""
+    gamma_label_smoothing: float = 0.05
+    """ε of the γ channel: the BCE target is ε + (1 − 2ε)·γ*, so its optimum logit is finite and the
+    flow's x0 can hold it (see `lerobot_index.policy.flow_head`). In (0, 0.5)."""
+    gamma_logit_scale: float = 3.0
+    """κ: the γ channel of the flow holds s_γ / κ, a unit-scale value like the normalised EEF dims."""
+
+    # --- Stage 2: hand decoder -----------------------------------------------------------------------
+    decoder_down_dims: tuple[int, ...] = (64, 128)
+    """U-Net channels per level (LeRobot's DiffusionConditionalUnet1d); horizon % 2**levels == 0."""
+    decoder_kernel_size: int = 3
+    """U-Net conv kernel size."""
+    decoder_n_groups: int = 8
+    """GroupNorm groups in the U-Net blocks."""
+    decoder_step_embed_dim: int = 64
+    """Width of the diffusion-step embedding."""
+    decoder_film_scale: bool = True
+    """FiLM scale and bias (else bias only) from the global condition."""
+    mlp_decoder_dims: tuple[int, ...] = (256, 512, 1024, 512, 256)
+    """Hidden widths of the "mlp" hand decoder."""
+    num_train_timesteps: int = 100
+    """DDPM forward-process steps."""
+    noise_scheduler: str = "DDPM"
+    """Sampler at inference: "DDPM" or "DDIM" (same trained model; DDIM allows fewer steps)."""
+    num_inference_steps: int | None = None
+    """Denoising steps at inference; None = num_train_timesteps (the paper: 100 DDPM)."""
+    beta_schedule: str = "squaredcos_cap_v2"
+    """diffusers beta schedule."""
+    beta_start: float = 1e-4
+    """diffusers beta_start."""
+    beta_end: float = 0.02
+    """diffusers beta_end."""
+    clip_sample: bool = True
+    """Clip denoised samples to ±clip_sample_range (the normalised [-1, 1] action range)."""
+    clip_sample_range: float = 1.0
+    """Clip range of the denoised samples."""
+    lambda_hand: float = 1.0
+    """Weight of the decoder loss (relevant in "joint", where it adds to the Stage-1 loss)."""
+
+    # --- direct_projection baseline ------------------------------------------------------------------
+    projection_dims: tuple[int, ...] = (512, 512, 512)
+    """Hidden widths of the direct-projection MLP (GELU)."""
+
+    # --- Inference -----------------------------------------------------------------------------------
+    gamma_shift: int = 0
+    """Timing intervention (control steps): negative advances, positive delays γ̂ within each predicted
+    chunk (edge-padded, so |shift| ≥ horizon saturates) while â_eef is unchanged."""
+
+    # --- Optimisation --------------------------------------------------------------------------------
+    lr: float = 1e-4
+    """Stage 1: trainable (Stage-1 head) LR; "joint": LR of every module."""
+    backbone_lr: float = 1e-4
+    """Stage 1: backbone encoder LR once unfrozen."""
+    decoder_lr: float = 1e-4
+    """Stage 2: hand-decoder LR."""
+    upstream_lr: float = 1e-6
+    """Stage 2: LR of the backbone and Stage-1 head, reached through the predicted conditions."""
+    weight_decay: float = 1e-6
+    """AdamW weight decay."""
+    grad_clip_norm: float = 10.0
+    """Gradient clipping norm (applied by lerobot-train)."""
+    scheduler_warmup_steps: int = 0
+    """Linear LR warm-up steps, then constant (the paper states no schedule)."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        self.stage = str(self.stage)
+        choices = {
+            "stage": (self.stage, STAGES),
+            "head": (self.head, HEADS),
+            "hand_decoder": (self.hand_decoder, HAND_DECODERS),
+            "backbone": (self.backbone, BACKBONES),
+            "noise_scheduler": (self.noise_scheduler, NOISE_SCHEDULERS),
+        }
+        for name, (value, allowed) in choices.items():
+            if value not in allowed:
+                raise ValueError(f"IndexConfig.{name}={value!r}; expected one of {allowed}")
+        if self.n_obs_steps != 1:
+            raise ValueError(f"IndexConfig.n_obs_steps={self.n_obs_steps}; only 1 is supported")
+        if self.horizon < 1 or not 1 <= self.n_action_steps <= self.horizon:
+            raise ValueError(
+                f"need 1 <= n_action_steps <= horizon; got n_action_steps={self.n_action_steps}, "
+                f"horizon={self.horizon}"
+            )
+        levels = len(self.decoder_down_dims)
+        if self.horizon % 2**levels != 0:  # LeRobot's DiffusionConfig rule for its U-Net
+            raise ValueError(
+                f"horizon={self.horizon} must be a multiple of 2**len(decoder_down_dims) = {2**levels}"
+            )
+        if not 0.0 < self.gamma_label_smoothing < 0.5:
+            raise ValueError(f"gamma_label_smoothing={self.gamma_label_smoothing} must be in (0, 0.5)")
+        if self.gamma_logit_scale <= 0:
+            raise ValueError(f"gamma_logit_scale={self.gamma_logit_scale} must be positive")
+        for name in ("num_flow_steps", "num_train_timesteps", "dim_model", "spatial_keypoints"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"IndexConfig.{name}={getattr(self, name)} must be >= 1")
+        if self.num_inference_steps is not None and not 1 <= self.num_inference_steps <= (
+            self.num_train_timesteps
+        ):
+            raise ValueError(
+                f"num_inference_steps={self.num_inference_steps} must be in [1, num_train_timesteps="
+                f"{self.num_train_timesteps}]"
+            )
+        if self.freeze_backbone_steps < 0:
+            raise ValueError(f"freeze_backbone_steps={self.freeze_backbone_steps} must be >= 0")
+        if self.head != "index" and self.stage != "1":
+            raise ValueError(f"head={self.head!r} has a single training stage; got stage={self.stage!r}")
+        if self.dim_model % self.expert_heads != 0:
+            raise ValueError(
+                f"dim_model={self.dim_model} must be divisible by expert_heads={self.expert_heads}"
+            )
+
+    # --- What the variant needs ----------------------------------------------------------------------
+    @property
+    def predicts_gamma(self) -> bool:
+        """Stage 1 has a γ channel (so training batches need the γ processor's target)."""
+        return self.head == "index" and self.use_gamma
+
+    @property
+    def stage1_dim(self) -> int:
+        """Channels of the Stage-1 flow: 7 ([a_eef, s_γ]), 6 (w/o γ) or 12 (native)."""
+        if self.head == "native":
+            return EEF_DIMS + HAND_DIMS
+        return EEF_DIMS + int(self.use_gamma)
+
+    # --- LeRobot's abstract members ------------------------------------------------------------------
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        return list(range(self.horizon))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        # Per-module LRs come from IndexPolicy.get_optim_params; this `lr` is the default group's.
+        return AdamWConfig(lr=self.lr, weight_decay=self.weight_decay, grad_clip_norm=self.grad_clip_norm)
+
+    def get_scheduler_preset(self) -> ConstantWithWarmupSchedulerConfig:
+        # A LambdaLR: it scales every param group's own LR, so the per-module ratios are kept.
+        return ConstantWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
+
+    def validate_features(self) -> None:
+        action = self.action_feature
+        if action is None or action.shape != (EEF_DIMS + HAND_DIMS,):
+            shape = None if action is None else action.shape
+            raise ValueError(f"InDex needs a 12-D `action` ([a_eef(6), q_hand(6)]); got {shape}")
+        if not self.image_features:
+            raise ValueError("InDex needs at least one camera (observation.images.*) among input_features")

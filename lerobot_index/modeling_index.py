@@ -1,0 +1,132 @@
+"""`IndexPolicy`: the LeRobot face of InDex (found by LeRobot from `IndexConfig`'s module name).
+
+Thin by design: the model is `lerobot_index.policy.model.IndexModel`. This class adds what LeRobot's
+loops need — the action queue, per-stage param groups, and the training-step buffer that drives the
+backbone freeze (lerobot-train calls `update()` after every optimizer step without a step number; the
+buffer is saved in `model.safetensors`, and a load hook re-applies the freeze, so `--resume` restores the
+schedule). Starting a different stage from a checkpoint (Stage 2 from Stage 1) restarts the count.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from pathlib import Path
+
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.pretrained import PreTrainedPolicy
+from safetensors.torch import load_model
+from torch import Tensor
+
+from lerobot_index.configuration_index import IndexConfig
+from lerobot_index.policy.model import IndexModel
+
+logger = logging.getLogger(__name__)
+STAGE_CODES = {"1": 1, "2": 2, "joint": 3}
+
+
+class IndexPolicy(PreTrainedPolicy):
+    config_class = IndexConfig
+    name = "index"
+
+    def __init__(self, config: IndexConfig, dataset_stats=None, dataset_meta=None, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.model = IndexModel(config)
+        # Optimizer steps taken in the current stage, and the stage they count: a checkpoint of another
+        # stage (Stage 2 started from Stage 1) restarts the count.
+        self.register_buffer("train_step", torch.zeros((), dtype=torch.long))
+        self.register_buffer("train_stage", torch.tensor(STAGE_CODES[config.stage], dtype=torch.long))
+        self.register_load_state_dict_post_hook(lambda module, incompatible: module._after_load())
+        # (B, horizon) γ̂ of the latest chunk (after gamma_shift), a new tensor per query: the analyses
+        # (lerobot_index.analysis.evaluate) record it whenever the object changes.
+        self.last_gamma_chunk: Tensor | None = None
+        self._queue: deque[Tensor] = deque(maxlen=config.n_action_steps)
+        if config.stage1_checkpoint and config.stage == "2" and not config.pretrained_path:
+            self._load_stage1(Path(config.stage1_checkpoint))
+        elif config.stage == "2" and not config.pretrained_path:
+            logger.warning("InDex stage 2 without a Stage-1 checkpoint: the Stage-1 modules start untrained")
+        self._apply_freeze()
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path, *, config=None, **kwargs):
+        # Mark the config as loaded from a checkpoint, so __init__ never re-reads `stage1_checkpoint`
+        # (plain `from_pretrained(path)` would otherwise leave pretrained_path empty).
+        if config is None:
+            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **kwargs)
+        if config.pretrained_path is None:
+            config.pretrained_path = Path(pretrained_name_or_path)
+        return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+
+    def _load_stage1(self, path: Path) -> None:
+        file = path / "model.safetensors" if path.is_dir() else path
+        missing, unexpected = load_model(self, str(file), strict=False)
+        logger.info("Stage 2 from %s (missing %d, unexpected keys %d)", file, len(missing), len(unexpected))
+
+    # --- the step buffer and the freeze -------------------------------------------------------------
+    def _after_load(self) -> None:
+        stage = STAGE_CODES[self.config.stage]
+        if int(self.train_stage) != stage:  # a checkpoint of another stage starts this one afresh
+            self.train_step.zero_()
+            self.train_stage.fill_(stage)
+        self._apply_freeze()
+
+    @property
+    def backbone_frozen(self) -> bool:
+        c = self.config
+        return c.stage == "1" and int(self.train_step) < c.freeze_backbone_steps and not c.use_peft
+
+    def _apply_freeze(self) -> None:
+        if self.config.use_peft:  # PEFT owns requires_grad
+            return
+        trainable = not self.backbone_frozen
+        for p in self.model.encoder_parameters():
+            p.requires_grad_(trainable)
+
+    def update(self) -> None:
+        """Called by lerobot-train after each optimizer step."""
+        self.train_step += 1
+        self._apply_freeze()
+
+    def get_optim_params(self) -> list[dict]:
+        """Param groups with their stage's LRs. Not filtered on requires_grad: a frozen backbone must still
+        be in the optimizer when it thaws (AdamW skips parameters without gradients)."""
+        c = self.config
+        if c.stage == "1":
+            lrs = {"stage1_head": c.lr, "backbone": c.backbone_lr, "hand_decoder": c.decoder_lr}
+        elif c.stage == "2":
+            lrs = {"stage1_head": c.upstream_lr, "backbone": c.upstream_lr, "hand_decoder": c.decoder_lr}
+        else:
+            lrs = dict.fromkeys(("stage1_head", "backbone", "hand_decoder"), c.lr)
+        params = {
+            "stage1_head": self.model.stage1_parameters(),
+            "backbone": self.model.encoder_parameters(),
+            "hand_decoder": self.model.decoder_parameters(),
+        }
+        return [{"name": k, "params": params[k], "lr": lrs[k]} for k in params if params[k]]
+
+    # --- LeRobot's policy API -------------------------------------------------------------------------
+    def reset(self) -> None:
+        self._queue.clear()
+        self.last_gamma_chunk = None
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
+        loss, logs = self.model.compute_loss(batch)
+        logs["train_step"] = float(self.train_step)
+        logs["backbone_frozen"] = float(self.backbone_frozen)
+        return loss, logs
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        actions, gamma = self.model.predict_chunk(batch)
+        self.last_gamma_chunk = gamma
+        return actions
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        if not self._queue:
+            chunk = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]
+            self._queue.extend(chunk.transpose(0, 1))
+        return self._queue.popleft()

@@ -1,0 +1,64 @@
+"""`make_index_pre_post_processors`: LeRobot's default policy steps plus the γ target step.
+
+Preprocessor: rename -> batch dim -> device -> γ target (`index_intent_processor`) -> normalise. The γ step
+must see the physical hand joint targets (rad), so it runs before the normaliser; it only acts on batches
+with an `action` (training), so inference passes straight through. Built from
+`make_default_policy_processor_steps`, the pipelines hold the steps lerobot-train / lerobot-eval override
+by name (device_processor, normalizer_processor, unnormalizer_processor, rename_observations_processor).
+
+Where the γ calibration comes from, in order: the dataset's `meta/index_intent.json` (written by the
+converter or `lerobot-index annotate`); else the hand's own references — open pre-shape (γ = 0) and the
+half-closure pose where thumb and fingertips meet (γ = 1), with a warning. The bounds are saved in the
+step's state, so a checkpoint carries the calibration it trained with.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+
+from lerobot_index.intent import ALL_TASKS, INTENT_META_FILE, IntentBounds, IntentCalibration, get_hand_model
+from lerobot_index.intent.processor import IntentProcessorStep
+
+logger = logging.getLogger(__name__)
+
+
+def reference_calibration(hand: str) -> IntentCalibration:
+    """Bounds from the hand's references, for every task: all fingers open vs half closure (normalised
+    joint 0, where the aperture is smallest), thumb yaw opposed in both."""
+    model = get_hand_model(hand)
+    open_q = model.normalized_to_joints(np.array([-1.0] * 5 + [1.0]))
+    grasp_q = model.normalized_to_joints(np.array([0.0] * 5 + [1.0]))
+    bounds = IntentBounds.from_references(model, open_q, grasp_q)
+    method = "hand references: open pre-shape (normalised -1) and half closure (normalised 0)"
+    return IntentCalibration(hand, hand, {ALL_TASKS: bounds}, method)
+
+
+def intent_calibration(config, dataset_meta: Any | None) -> IntentCalibration:
+    root = getattr(dataset_meta, "root", None)
+    if root is not None and (Path(root) / INTENT_META_FILE).is_file():
+        return IntentCalibration.load(root)
+    logger.warning(
+        "no %s in the dataset (%s): γ targets use the %s hand's reference bounds; run "
+        "`lerobot-index annotate` for task-calibrated bounds",
+        INTENT_META_FILE,
+        root,
+        config.hand,
+    )
+    return reference_calibration(config.hand)
+
+
+def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None):
+    """(preprocessor, postprocessor) for `IndexConfig`; LeRobot passes `dataset_meta` when it has one."""
+    # lerobot-train passes dataset_meta only to reward models; make_policy leaves it on the config.
+    dataset_meta = dataset_meta or getattr(config, "_runtime_dataset_meta", None)
+    s = make_default_policy_processor_steps(config, dataset_stats)
+    steps = [s.rename_observations, s.add_batch_dim, s.to_device]
+    if config.predicts_gamma:
+        steps.append(IntentProcessorStep.from_calibration(intent_calibration(config, dataset_meta)))
+    steps.append(s.normalize)
+    return make_policy_processor_pipelines(input_steps=steps, output_steps=[s.unnormalize, s.to_cpu])
