@@ -91,13 +91,14 @@ class IndexPolicy(PreTrainedPolicy):
         self._apply_freeze()
 
     def get_optim_params(self) -> list[dict]:
-        """Param groups with their stage's LRs. Not filtered on requires_grad: a frozen backbone must still
-        be in the optimizer when it thaws (AdamW skips parameters without gradients)."""
+        """Param groups with their stage's LRs, the stage's main group first (lerobot-train logs the LR of
+        group 0). Not filtered on requires_grad: a frozen backbone must still be in the optimizer when it
+        thaws (AdamW skips parameters without gradients)."""
         c = self.config
         if c.stage == "1":
             lrs = {"stage1_head": c.lr, "backbone": c.backbone_lr, "hand_decoder": c.decoder_lr}
         elif c.stage == "2":
-            lrs = {"stage1_head": c.upstream_lr, "backbone": c.upstream_lr, "hand_decoder": c.decoder_lr}
+            lrs = {"hand_decoder": c.decoder_lr, "stage1_head": c.upstream_lr, "backbone": c.upstream_lr}
         else:
             lrs = dict.fromkeys(("stage1_head", "backbone", "hand_decoder"), c.lr)
         params = {
@@ -105,7 +106,7 @@ class IndexPolicy(PreTrainedPolicy):
             "backbone": self.model.encoder_parameters(),
             "hand_decoder": self.model.decoder_parameters(),
         }
-        return [{"name": k, "params": params[k], "lr": lrs[k]} for k in params if params[k]]
+        return [{"name": k, "params": params[k], "lr": lr} for k, lr in lrs.items() if params[k]]
 
     # --- LeRobot's policy API -------------------------------------------------------------------------
     def reset(self) -> None:

@@ -28,19 +28,32 @@ def make_hand_dataset(
     length: int = 24,
     image_size: int = 32,
     fps: int = 30,
+    policy_features: bool = False,
 ):
-    """A LeRobotDataset with 12-D actions (6 EEF deltas + 6 FDH-6 joints), two tasks and one camera."""
+    """A LeRobotDataset with 12-D actions (6 EEF deltas + 6 FDH-6 joints), two tasks and one camera.
+
+    `policy_features=True` adds what the robosuite_dex env gives a policy: the wrist camera and the 18-D
+    `observation.hand_history` (the last 3 hand states, oldest first, edge-padded), with
+    `observation.state[6:]` the hand state (the previous step's hand target)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    camera = {
+        "dtype": "video",
+        "shape": (image_size, image_size, 3),
+        "names": ["height", "width", "channels"],
+    }
     features = {
-        "observation.images.global": {
-            "dtype": "video",
-            "shape": (image_size, image_size, 3),
-            "names": ["height", "width", "channels"],
-        },
+        "observation.images.global": camera,
         "observation.state": {"dtype": "float32", "shape": (12,), "names": [f"s{i}" for i in range(12)]},
         "action": {"dtype": "float32", "shape": (12,), "names": [f"a{i}" for i in range(12)]},
     }
+    if policy_features:
+        features["observation.images.wrist"] = camera
+        features["observation.hand_history"] = {
+            "dtype": "float32",
+            "shape": (18,),
+            "names": [f"q{t}_{i}" for t in (-2, -1, 0) for i in range(6)],
+        }
     ds = LeRobotDataset.create(
         repo_id,
         fps=fps,
@@ -53,18 +66,25 @@ def make_hand_dataset(
     rng = np.random.default_rng(0)
     for ep in range(episodes):
         hand = closing_hand_actions("fdh6", length, rng)
+        measured = np.concatenate([hand[:1], hand[:-1]])  # the hand reaches each target one step later
         for t in range(length):
             action = np.concatenate([rng.normal(0, 0.005, 6), hand[t]]).astype(np.float32)
-            ds.add_frame(
-                {
-                    "observation.images.global": rng.integers(
-                        0, 255, (image_size, image_size, 3), dtype=np.uint8
-                    ),
-                    "observation.state": rng.normal(0, 1, 12).astype(np.float32),
-                    "action": action,
-                    "task": TASKS[ep % 2],
-                }
-            )
+            frame = {
+                "observation.images.global": rng.integers(
+                    0, 255, (image_size, image_size, 3), dtype=np.uint8
+                ),
+                "observation.state": rng.normal(0, 1, 12).astype(np.float32),
+                "action": action,
+                "task": TASKS[ep % 2],
+            }
+            if policy_features:
+                frame["observation.state"][6:] = measured[t]
+                frame["observation.images.wrist"] = rng.integers(
+                    0, 255, (image_size, image_size, 3), dtype=np.uint8
+                )
+                history = measured[[max(t - 2, 0), max(t - 1, 0), t]]
+                frame["observation.hand_history"] = history.reshape(18).astype(np.float32)
+            ds.add_frame(frame)
         ds.save_episode()
     ds.finalize()
     return ds

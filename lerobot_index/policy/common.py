@@ -16,6 +16,13 @@ def masked_mean(values: Tensor, valid: Tensor | None) -> Tensor:
     return (per_step * weights).sum() / weights.sum().clamp_min(1.0)
 
 
+def zero_padded(x: Tensor, valid: Tensor | None) -> Tensor:
+    """`x` (B, H, D) with the padded chunk steps (past the episode end) set to 0. The models mix chunk steps
+    (attention, convolutions), so a padded target left in place would leak into the valid steps' loss;
+    zeroed, its value cannot matter, and the loss masks it out."""
+    return x if valid is None else x * valid[..., None].to(x.dtype)
+
+
 def mlp(sizes: list[int], activation: type[nn.Module] = nn.GELU) -> nn.Sequential:
     """Linear layers of the given widths with `activation` between them (none after the last)."""
     layers: list[nn.Module] = []

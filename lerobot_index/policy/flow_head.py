@@ -29,7 +29,7 @@ from lerobot.policies.common.flow_matching import euler_integrate, sample_noise,
 from torch import Tensor
 
 from lerobot_index.configuration_index import EEF_DIMS
-from lerobot_index.policy.common import masked_mean
+from lerobot_index.policy.common import masked_mean, zero_padded
 
 VelocityFn = Callable[[Tensor, Tensor], Tensor]
 """(x_t (B, H, A), time (B,)) -> v̂ (B, H, A)."""
@@ -86,6 +86,7 @@ class Stage1Flow:
         self, velocity: VelocityFn, x0: Tensor, gamma: Tensor | None, valid: Tensor | None
     ) -> tuple[Tensor, dict[str, float]]:
         """Stage-1 loss of one random flow time per sample; padded chunk steps (valid False) excluded."""
+        x0 = zero_padded(x0, valid)
         noise = sample_noise(x0.shape, x0.device).to(x0.dtype)
         time = self.sample_time(x0.shape[0], x0.device).to(x0.dtype)
         t = time[:, None, None]

@@ -23,7 +23,7 @@ from lerobot.policies.diffusion.modeling_diffusion import DiffusionConditionalUn
 from torch import Tensor, nn
 
 from lerobot_index.configuration_index import HAND_DIMS
-from lerobot_index.policy.common import masked_mean, mlp
+from lerobot_index.policy.common import masked_mean, mlp, zero_padded
 
 
 @dataclass
@@ -97,6 +97,7 @@ class DiffusionHandDecoder(nn.Module):
         return self.unet(x, timestep, global_cond=cond.global_cond)
 
     def loss(self, target: Tensor, cond: DecoderCondition, valid: Tensor | None) -> tuple[Tensor, dict]:
+        target = zero_padded(target, valid)
         noise = torch.randn_like(target)
         steps = torch.randint(0, self.config.num_train_timesteps, (target.shape[0],), device=target.device)
         noisy = self.train_scheduler.add_noise(target, noise, steps)

@@ -1,0 +1,114 @@
+"""LeRobot's policy API on InDex: queues, batch hygiene, padding, the γ timing intervention."""
+
+import pytest
+import torch
+
+from lerobot_index.configuration_index import EEF_DIMS
+from lerobot_index.policy.flow_head import shift_gamma
+from tests.policy.factories import assert_same, clone, observation, small_policy, training_batch
+
+VARIANTS = {
+    "stage1": {"stage": "1"},
+    "stage2": {"stage": "2"},
+    "joint_mlp": {"stage": "joint", "hand_decoder": "mlp"},
+    "native": {"head": "native"},
+    "direct_projection": {"head": "direct_projection"},
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_forward_does_not_mutate_the_batch(variant):
+    policy = small_policy(**VARIANTS[variant])
+    batch = training_batch()
+    before = clone(batch)
+    policy.forward(batch)
+    assert_same(batch, before)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_select_action_does_not_mutate_the_batch(variant):
+    policy = small_policy(**VARIANTS[variant]).eval()
+    obs = observation()
+    before = clone(obs)
+    policy.select_action(obs)
+    assert_same(obs, before)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_padded_steps_are_excluded_from_the_loss(variant):
+    policy = small_policy(**VARIANTS[variant])
+    batch = training_batch()
+    batch["action_is_pad"][:, 5:] = True
+    torch.manual_seed(0)
+    loss, _ = policy.forward(batch)
+    garbage = clone(batch)
+    garbage["action"][:, 5:] = 50.0
+    garbage["index.gamma_target"][:, 5:] = 1.0 - garbage["index.gamma_target"][:, 5:]
+    torch.manual_seed(0)
+    loss_garbage, _ = policy.forward(garbage)
+    torch.testing.assert_close(loss, loss_garbage)
+    garbage["action"][:, 2] = 50.0  # a valid step does count
+    torch.manual_seed(0)
+    assert not torch.allclose(policy.forward(garbage)[0], loss)
+
+
+def test_select_action_queries_once_per_n_action_steps_and_reset_clears_the_queue():
+    policy = small_policy(n_action_steps=3).eval()
+    calls = []
+    original = policy.predict_action_chunk
+
+    def counting(batch, **kw):
+        calls.append(1)
+        return original(batch, **kw)
+
+    policy.predict_action_chunk = counting
+    obs = observation()
+    actions = [policy.select_action(obs) for _ in range(7)]
+    assert len(calls) == 3 and actions[0].shape == (2, 12)
+    policy.reset()
+    policy.select_action(obs)
+    assert len(calls) == 4
+
+
+def test_select_action_executes_the_chunk_prefix_in_order():
+    policy = small_policy(n_action_steps=4).eval()
+    obs = observation()
+    torch.manual_seed(0)
+    chunk = policy.predict_action_chunk(obs)
+    policy.reset()
+    torch.manual_seed(0)
+    executed = torch.stack([policy.select_action(obs) for _ in range(4)], dim=1)
+    torch.testing.assert_close(executed, chunk[:, :4])
+
+
+def test_shift_gamma_negative_advances_positive_delays_with_edge_padding():
+    gamma = torch.tensor([[0.0, 0.1, 0.2, 0.3]])
+    assert torch.equal(shift_gamma(gamma, -1), torch.tensor([[0.1, 0.2, 0.3, 0.3]]))
+    assert torch.equal(shift_gamma(gamma, 2), torch.tensor([[0.0, 0.0, 0.0, 0.1]]))
+    assert torch.equal(shift_gamma(gamma, 9), torch.zeros(1, 4))
+
+
+def test_gamma_shift_moves_gamma_hat_and_leaves_the_eef_chunk_unchanged():
+    policy = small_policy().eval()
+    obs = observation()
+    torch.manual_seed(0)
+    base = policy.predict_action_chunk(obs)
+    gamma = policy.last_gamma_chunk
+    policy.config.gamma_shift = 3
+    torch.manual_seed(0)
+    shifted = policy.predict_action_chunk(obs)
+    assert torch.equal(base[..., :EEF_DIMS], shifted[..., :EEF_DIMS])
+    torch.testing.assert_close(policy.last_gamma_chunk, shift_gamma(gamma, 3))
+    assert not torch.equal(base[..., EEF_DIMS:], shifted[..., EEF_DIMS:])  # the decoder saw the shift
+
+
+def test_last_gamma_chunk_is_a_new_batch_by_horizon_tensor_per_query():
+    policy = small_policy(n_action_steps=2).eval()
+    obs = observation()
+    policy.select_action(obs)
+    first = policy.last_gamma_chunk
+    policy.select_action(obs)
+    assert policy.last_gamma_chunk is first  # same query
+    policy.select_action(obs)
+    assert policy.last_gamma_chunk is not first and first.shape == (2, 8)
+    assert ((first >= 0) & (first <= 1)).all()
