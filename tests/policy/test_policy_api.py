@@ -17,21 +17,13 @@ VARIANTS = {
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_forward_does_not_mutate_the_batch(variant):
+@pytest.mark.parametrize("method", ["forward", "select_action"])
+def test_forward_and_select_action_do_not_mutate_the_batch(variant, method):
     policy = small_policy(**VARIANTS[variant])
-    batch = training_batch()
+    batch = training_batch() if method == "forward" else observation()
     before = clone(batch)
-    policy.forward(batch)
+    getattr(policy.train(method == "forward"), method)(batch)
     assert_same(batch, before)
-
-
-@pytest.mark.parametrize("variant", VARIANTS)
-def test_select_action_does_not_mutate_the_batch(variant):
-    policy = small_policy(**VARIANTS[variant]).eval()
-    obs = observation()
-    before = clone(obs)
-    policy.select_action(obs)
-    assert_same(obs, before)
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
