@@ -76,10 +76,40 @@ def _collect_stage(stage_dir: Path, quick: bool) -> dict:
     """Scripted Lift demonstrations (GR-1 + FDH-6) into a robosuite demo.hdf5; resumable if interrupted."""
     from lerobot_index.experts.collect import collect
 
-    return collect("Lift", "fdh6", episodes=3 if quick else 50, out=stage_dir / "lift_fdh6.hdf5", seed=0)
+    return collect("Lift", "fdh6", episodes=scale(quick).demos, out=stage_dir / "lift_fdh6.hdf5", seed=0)
 
 
 DEMO_REPO_ID = "local/index_demo_lift"
+DEMO_IMAGE_SIZE = 64
+"""Rendered camera size of the demo dataset: the tiny backbone's input size (rendering costs the same at
+64² and 128² here; decoding and training do not)."""
+
+
+@dataclass(frozen=True)
+class Scale:
+    demos: int
+    train_steps_stage1: int
+    train_steps_stage2: int
+    batch_size: int
+    eval_episodes: int
+    eval_episode_length: int | None
+
+
+QUICK = Scale(
+    demos=3, train_steps_stage1=4, train_steps_stage2=4, batch_size=4, eval_episodes=1, eval_episode_length=30
+)
+FULL = Scale(
+    demos=50,
+    train_steps_stage1=3000,
+    train_steps_stage2=1500,
+    batch_size=32,
+    eval_episodes=20,
+    eval_episode_length=None,
+)
+
+
+def scale(quick: bool) -> Scale:
+    return QUICK if quick else FULL
 
 
 def demo_dataset_root(output_dir: Path) -> Path:
@@ -95,6 +125,7 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
     options = ConvertOptions(
         repo_id=DEMO_REPO_ID,
         root=demo_dataset_root(stage_dir.parent),
+        image_size=DEMO_IMAGE_SIZE,
         aperture="signed",
         workers=1 if quick else 2,
         resume=True,  # a rerun after an interruption continues it
@@ -107,13 +138,111 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
     return {"episodes": result.episodes, "frames": result.frames, "root": str(result.root)}
 
 
+def _lerobot_train(output_dir: Path, flags: list[str]) -> None:
+    """lerobot-train as a user runs it (its own logging shows progress); resumes an interrupted run."""
+    import os
+    import subprocess
+    import sys
+
+    binary = Path(sys.executable).parent / "lerobot-train"
+    last = output_dir / "checkpoints" / "last" / "pretrained_model"
+    if (last / "train_config.json").is_file():
+        command = [str(binary), f"--config_path={last / 'train_config.json'}", "--resume=true"]
+    else:
+        if output_dir.exists():  # started but no checkpoint yet: lerobot-train refuses an existing dir
+            import shutil
+
+            shutil.rmtree(output_dir)
+        command = [str(binary), *flags, f"--output_dir={output_dir}"]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    logger.info("running %s", " ".join(command))
+    subprocess.run(command, check=True, env=env)
+
+
+def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
+    s = scale(quick)
+    return [
+        f"--dataset.repo_id={DEMO_REPO_ID}",
+        f"--dataset.root={demo_dataset_root(stage_dir.parent)}",
+        "--dataset.video_backend=pyav",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        f"--steps={steps}",
+        f"--batch_size={s.batch_size}",
+        f"--save_freq={max(steps // 3, 1)}",
+        f"--log_freq={max(steps // 30, 1)}",
+        "--num_workers=1",
+        "--seed=0",
+    ]
+
+
+def checkpoint(stage_dir: Path) -> Path:
+    return stage_dir / "train" / "checkpoints" / "last" / "pretrained_model"
+
+
+def _train_stage1_stage(stage_dir: Path, quick: bool) -> dict:
+    """Tiny InDex Stage 1 (backbone + EEF–γ flow head) with lerobot-train."""
+    steps = scale(quick).train_steps_stage1
+    _lerobot_train(
+        stage_dir / "train",
+        ["--policy.type=index", "--policy.stage=1", *_train_flags(stage_dir, quick, steps)],
+    )
+    return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
+
+
+def _train_stage2_stage(stage_dir: Path, quick: bool) -> dict:
+    """Stage 2 (diffusion hand decoder on the predicted Stage-1 chunks) from the Stage-1 checkpoint."""
+    steps = scale(quick).train_steps_stage2
+    stage1 = checkpoint(stage_dir.parent / "train_stage1")
+    flags = [f"--policy.path={stage1}", "--policy.stage=2", *_train_flags(stage_dir, quick, steps)]
+    _lerobot_train(stage_dir / "train", flags)
+    return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
+
+
+def _eval_stage(stage_dir: Path, quick: bool) -> dict:
+    """The trained policy on robosuite Lift through LeRobot's rollout, with the funnel record."""
+    from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
+
+    s = scale(quick)
+    summary = evaluate_policy(
+        EvalSettings(
+            policy_path=checkpoint(stage_dir.parent / "train_stage2"),
+            output_dir=stage_dir,
+            tasks=["Lift"],
+            n_episodes=s.eval_episodes,
+            episode_length=s.eval_episode_length,
+            max_videos=4,
+        )
+    )
+    return {"Lift": summary["per_task"]["Lift"]}
+
+
+def _report_stage(stage_dir: Path, quick: bool) -> dict:
+    """Funnel table and plot, contact-aligned γ̂ traces, a rerun recording of a demonstration."""
+    from lerobot_index.analysis.contact_aligned import contact_aligned_report
+    from lerobot_index.analysis.funnel_report import funnel_report
+    from lerobot_index.analysis.gamma_traces import plot_gamma_traces
+    from lerobot_index.analysis.viz import record_dataset_episode
+
+    root = stage_dir.parent
+    table = funnel_report({"InDex (tiny)": root / "eval"}, stage_dir)
+    aligned = contact_aligned_report({"InDex (tiny)": root / "eval"}, stage_dir)
+    plot_gamma_traces(root / "eval", stage_dir / "gamma_traces.png")
+    record_dataset_episode(DEMO_REPO_ID, demo_dataset_root(root), 0, stage_dir / "demo_episode_0.rrd")
+    return {
+        "funnel": table["InDex (tiny)"]["pooled"],
+        "contact_aligned_rollouts": aligned["InDex (tiny)"]["rollouts"],
+    }
+
+
 STAGES: list[Stage] = [
     Stage("hand_intent", _hand_intent_stage),
     Stage("collect", _collect_stage),
     Stage("convert", _convert_stage),
-    Stage("train_stage1", None, "tiny InDex Stage 1 with lerobot-train (issue: InDexPolicy)"),
-    Stage("train_stage2", None, "tiny InDex Stage 2 diffusion hand decoder (issue: InDexPolicy)"),
-    Stage("eval", None, "lerobot-index eval of the trained policy (needs the trained policy)"),
+    Stage("train_stage1", _train_stage1_stage),
+    Stage("train_stage2", _train_stage2_stage),
+    Stage("eval", _eval_stage),
+    Stage("report", _report_stage),
 ]
 
 
@@ -155,6 +284,23 @@ def _write_markdown(output_dir: Path, report: dict) -> None:
         lines.append(
             f"- **{name}**: {info['status']}" + (f" — {info['missing']}" if "missing" in info else "")
         )
-    if (output_dir / "hand_intent" / "aperture_gamma.png").is_file():
-        lines += ["", "![aperture and γ of the hand models](hand_intent/aperture_gamma.png)"]
+    artefacts = [
+        ("hand_intent/aperture_gamma.png", "aperture and γ of the hand models along a closing sweep"),
+        ("report/funnel.png", "reach / grasp / task funnel of the trained policy"),
+        ("report/gamma_traces.png", "γ̂ of every evaluated rollout"),
+        ("report/contact_aligned.png", "γ̂, hand closure and contacts aligned to first contact"),
+    ]
+    for rel, caption in artefacts:
+        if (output_dir / rel).is_file():
+            lines += ["", f"### {caption}", "", f"![{caption}]({rel})"]
+    if (output_dir / "report" / "funnel.md").is_file():
+        lines += ["", "### Funnel table", "", (output_dir / "report" / "funnel.md").read_text()]
+    links = [("report/demo_episode_0.rrd", "rerun recording of demonstration 0 (`rerun <file>`)")]
+    links += [
+        (str(p.relative_to(output_dir)), "eval video") for p in sorted(output_dir.glob("eval/videos/*/*.mp4"))
+    ]
+    links += [("eval/episodes.json", "per-episode eval records"), ("eval/funnel.json", "funnel counts")]
+    present = [(rel, text) for rel, text in links if (output_dir / rel).is_file()]
+    if present:
+        lines += ["", "### Files", ""] + [f"- [{rel}]({rel}): {text}" for rel, text in present]
     (output_dir / "index.md").write_text("\n".join(lines) + "\n")

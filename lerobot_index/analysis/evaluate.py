@@ -45,6 +45,10 @@ class EvalSettings:
     """Extra RobosuiteDexEnvConfig fields (e.g. torso_pitch)."""
     policy_overrides: dict = field(default_factory=dict)
     """Policy config fields set after loading the checkpoint (e.g. InDex's `gamma_shift`)."""
+    torch_threads: int | None = 1
+    """Torch CPU threads (None = torch's default). Batch-1 queries of small policies are many tiny ops:
+    measured here, one thread answers a tiny InDex DDPM-100 query in 0.22 s where two threads spinning
+    against the renderer took 7-40 s."""
 
 
 def _image_size(policy_cfg) -> int:
@@ -80,6 +84,8 @@ def evaluate_policy(settings: EvalSettings) -> dict:
     import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
     from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 
+    if settings.torch_threads is not None:
+        torch.set_num_threads(settings.torch_threads)
     out = Path(settings.output_dir)
     (out / "videos").mkdir(parents=True, exist_ok=True)
     path = Path(settings.policy_path).resolve()
