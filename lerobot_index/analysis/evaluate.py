@@ -134,6 +134,9 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                 autocast = (
                     torch.autocast(device_type=policy.config.device) if policy_cfg.use_amp else nullcontext()
                 )
+                # Seeded per episode: the policy's sampling noise is the same wherever this episode is
+                # evaluated (e.g. at every offset of the γ̂ timing sweep).
+                torch.manual_seed(seed)
                 with torch.no_grad(), autocast:
                     rollout(
                         vec,

@@ -125,6 +125,11 @@ class RobosuiteDexEnv(gym.Env):
         self._history.clear()
         raw = self.sim.observations()
         obs = self._observation(raw, reset=True)
+        # The episode's initial condition, before any action: what a controlled comparison holds fixed.
+        self._initial = {
+            "state": [round(float(x), 6) for x in obs["agent_pos"]],
+            "object_pos": [round(float(x), 6) for x in self.sim.object_point()],
+        }
         return obs, {"is_success": False, "seed": seed, "task": self.task}
 
     def step(self, action):
@@ -178,6 +183,7 @@ class RobosuiteDexEnv(gym.Env):
                     "seed": self._seed,
                     "task": self.task,
                     "funnel": info["episode_funnel"],
+                    "initial": self._initial,
                     "steps": self._episode_steps,
                 }
             )
