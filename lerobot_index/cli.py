@@ -121,6 +121,21 @@ def _cmd_sweep_gamma(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_trajectories(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.trajectories import trajectories
+
+    summary = trajectories(
+        Path(args.policy_path),
+        Path(args.output_dir),
+        args.task,
+        args.n_rollouts,
+        args.seed,
+        args.episode_length,
+    )
+    print(f"{summary['rollouts']} rollouts from one initial state -> {args.output_dir}/trajectories.png")
+    return 0
+
+
 def _cmd_viz(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.viz import record_dataset_episode
 
@@ -298,6 +313,17 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--episode-length", type=int, default=None)
     sw.add_argument("--output-dir", default="outputs/sweep_gamma")
     sw.set_defaults(func=_cmd_sweep_gamma)
+
+    tr = sub.add_parser(
+        "trajectories", help="stochastic rollouts from one initial state: EEF paths, γ̂ by phase"
+    )
+    tr.add_argument("--policy-path", required=True)
+    tr.add_argument("--task", default="Lift")
+    tr.add_argument("--n-rollouts", type=int, default=50)
+    tr.add_argument("--seed", type=int, default=1000, help="the env seed of the nominal initial state")
+    tr.add_argument("--episode-length", type=int, default=None)
+    tr.add_argument("--output-dir", default="outputs/trajectories")
+    tr.set_defaults(func=_cmd_trajectories)
 
     viz = sub.add_parser("viz", help="a rerun recording of a dataset episode (cameras, EEF path, hand, γ)")
     viz.add_argument("--repo-id", required=True)

@@ -45,6 +45,9 @@ class EvalSettings:
     """Extra RobosuiteDexEnvConfig fields (e.g. torso_pitch)."""
     policy_overrides: dict = field(default_factory=dict)
     """Policy config fields set after loading the checkpoint (e.g. InDex's `gamma_shift`)."""
+    same_initial_state: bool = False
+    """Every episode starts from the env seed `seed` (one nominal initial state); only the policy's
+    sampling noise differs (torch seed `seed + i`): stochastic rollouts for `lerobot-index trajectories`."""
     torch_threads: int | None = 1
     """Torch CPU threads (None = torch's default). Batch-1 queries of small policies are many tiny ops:
     measured here, one thread answers a tiny InDex DDPM-100 query in 0.22 s where two threads spinning
@@ -123,6 +126,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
         try:
             for i in tqdm(range(settings.n_episodes), desc=f"eval {task}"):
                 seed = settings.seed + i
+                env_seed = settings.seed if settings.same_initial_state else seed
                 frames: list[np.ndarray] = []
                 gammas: list[dict] = []
                 want_video = i < settings.max_videos
@@ -145,7 +149,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                         env_postprocessor=env_post,
                         preprocessor=preprocessor,
                         postprocessor=postprocessor,
-                        seeds=[seed],
+                        seeds=[env_seed],
                         render_callback=render,
                         predicted_latents_callback=_gamma_recorder(gammas),
                     )
@@ -154,7 +158,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                     raise RuntimeError(
                         f"{task} seed {seed}: expected one finished episode, got {len(finished)}"
                     )
-                record = {**finished[0], "episode": i, "gamma_chunks": gammas}
+                record = {**finished[0], "episode": i, "policy_seed": seed, "gamma_chunks": gammas}
                 if want_video and frames:
                     video = out / "videos" / task / f"eval_episode_{i}.mp4"
                     video.parent.mkdir(parents=True, exist_ok=True)

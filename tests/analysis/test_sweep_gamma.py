@@ -13,21 +13,6 @@ EPISODES, LENGTH = 2, 12
 
 
 @pytest.fixture(scope="module")
-def index_checkpoint(tmp_path_factory):
-    from lerobot.policies.factory import make_pre_post_processors
-
-    from tests.policy.factories import small_policy
-
-    directory = tmp_path_factory.mktemp("index_ckpt")
-    policy = small_policy()
-    pre, post = make_pre_post_processors(policy.config, dataset_stats=None)
-    policy.save_pretrained(directory)
-    pre.save_pretrained(directory)
-    post.save_pretrained(directory)
-    return directory
-
-
-@pytest.fixture(scope="module")
 def sweep(index_checkpoint, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
     results = sweep_gamma(index_checkpoint, out, ["Lift"], EPISODES, offsets=(0, 6), episode_length=LENGTH)
