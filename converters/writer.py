@@ -93,6 +93,7 @@ def write_part(
         robot_type=robot_type,
         use_videos=True,
         streaming_encoding=True,
+        video_backend="pyav",  # torchcodec needs system FFmpeg; asking for it logs a traceback per part
         encoder_threads=1,
     )
     lo = {}
