@@ -77,10 +77,6 @@ class ConvertOptions:
     """Language instruction for every episode; None = the task's instruction (or the env name)."""
     aperture: str = "unsigned"
     """Aperture kind γ is calibrated in: "unsigned" (the paper's d_v) or "signed" (see HandModel)."""
-    videos: bool = True
-    """Cameras as AV1 video (small, LeRobot's default, what the Hub viewer plays) or, False, as PNG
-    images inside the parquet files (larger, but random access costs no video seek: ~20x cheaper batches
-    when training on a CPU)."""
     workers: int = 1
     """Processes rendering and encoding episodes in parallel (1 = in this process)."""
     resume: bool = False
@@ -267,7 +263,7 @@ class Converter:
             "fps": int(fps),
             "hand": hand,
             "robot_type": self._embodiment(kept_sources[0], hand),
-            "features": contract_features(get_hand_model(hand), image_shapes, self.opt.videos),
+            "features": contract_features(get_hand_model(hand), image_shapes),
             "calibration": calibration.to_dict(),
             "episodes": [asdict(e) for e in planned],
             "problems": [p.to_dict() for p in self.problems],
@@ -595,7 +591,6 @@ def _options_fingerprint(opt: ConvertOptions) -> dict:
         "hand": opt.hand,
         "task_text": opt.task_text,
         "aperture": opt.aperture,
-        "videos": opt.videos,
         "episodes": opt.episodes,
         "hand_action_slice": list(opt.hand_action_slice) if opt.hand_action_slice else None,
     }

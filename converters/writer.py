@@ -39,14 +39,12 @@ def hand_history(hand_q: np.ndarray, steps: int = HISTORY) -> np.ndarray:
     return np.concatenate([padded[i : i + len(hand_q)] for i in range(steps)], axis=1).astype(np.float32)
 
 
-def contract_features(
-    hand: HandModel, image_shapes: dict[str, tuple[int, int, int]], videos: bool = True
-) -> dict:
-    """The data contract's features (design §3), names with units; cameras as video or PNG images."""
+def contract_features(hand: HandModel, image_shapes: dict[str, tuple[int, int, int]]) -> dict:
+    """The data contract's features (design §3), names with units."""
     joints = [f"{j}_rad" for j in hand.joint_names]
     features = {
         f"{IMAGE_PREFIX}{role}": {
-            "dtype": "video" if videos else "image",
+            "dtype": "video",
             "shape": tuple(shape),
             "names": ["height", "width", "channels"],
         }
@@ -87,14 +85,13 @@ def write_part(
     if part_dir.exists():  # an interrupted part: ours, never finished
         shutil.rmtree(part_dir)
     length = len(numeric[STATE_KEY])
-    videos = any(f["dtype"] == "video" for f in features.values())
     ds = LeRobotDataset.create(
         repo_id,
         fps=fps,
         features=features,
         root=part_dir,
         robot_type=robot_type,
-        use_videos=videos,
+        use_videos=True,
         streaming_encoding=True,
         video_backend="pyav",  # torchcodec needs system FFmpeg; asking for it logs a traceback per part
         encoder_threads=1,

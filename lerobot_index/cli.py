@@ -71,7 +71,6 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         hand=args.hand,
         task_text=args.task_text,
         aperture=args.aperture,
-        videos=args.images_as == "video",
         workers=args.workers,
         resume=args.resume,
         episodes=parse_episode_selection(args.episodes),
@@ -266,12 +265,6 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
     conv.add_argument("--task-text", default=None, help="language instruction for every episode")
     conv.add_argument("--aperture", choices=("unsigned", "signed"), default="unsigned")
-    conv.add_argument(
-        "--images-as",
-        choices=("video", "png"),
-        default="video",
-        help="cameras as AV1 video (default) or PNG images in the parquet (fast random access on a CPU)",
-    )
     conv.add_argument("--workers", type=int, default=1)
     conv.add_argument("--resume", action="store_true", help="continue an interrupted conversion")
     conv.add_argument(

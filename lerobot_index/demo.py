@@ -127,7 +127,6 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
         root=demo_dataset_root(stage_dir.parent),
         image_size=DEMO_IMAGE_SIZE,
         aperture="signed",
-        videos=False,  # PNG frames: CPU training batches need no video seeks
         workers=1 if quick else 2,
         resume=True,  # a rerun after an interruption continues it
     )

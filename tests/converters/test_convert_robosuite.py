@@ -192,14 +192,3 @@ def test_camera_missing_from_the_recording_is_reported_with_the_available_ones(l
     result = convert([lift_demos], options(tmp_path / "nocam", episodes=[0], cameras={"global": "nope"}))
     (problem,) = result.skipped
     assert problem.field == "cameras" and "agentview" in problem.reason and result.episodes == 0
-
-
-def test_png_image_storage_converts_to_the_same_rows_with_images_in_the_parquet(
-    converted, lift_demos, tmp_path
-):
-    result = convert([lift_demos], options(tmp_path / "png", episodes=[0], videos=False))
-    ds = _load(result.root)
-    assert result.exit_code == EXIT_OK and ds.meta.video_keys == []
-    assert ds.meta.features["observation.images.wrist"]["dtype"] == "image"
-    np.testing.assert_array_equal(_column(ds, "action"), _episode_rows(_load(converted.root), "action", 0))
-    assert ds[3]["observation.images.global"].shape == (3, IMAGE_SIZE, IMAGE_SIZE)
