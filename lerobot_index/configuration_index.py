@@ -165,8 +165,9 @@ class IndexConfig(PreTrainedConfig):
 
     # --- Inference -----------------------------------------------------------------------------------
     gamma_shift: int = 0
-    """Timing intervention (control steps): negative advances, positive delays γ̂ within each predicted
-    chunk (edge-padded, so |shift| ≥ horizon saturates) while â_eef is unchanged."""
+    """Timing intervention (control steps): negative advances, positive delays γ̂ while â_eef is unchanged.
+    A delay reads the γ̂ predicted for earlier executed steps (any length, from the episode start on); an
+    advance reads ahead within the chunk and holds its last value beyond the horizon."""
 
     # --- Optimisation --------------------------------------------------------------------------------
     lr: float = 1e-4

@@ -24,6 +24,8 @@ from lerobot_index.policy.model import IndexModel
 
 logger = logging.getLogger(__name__)
 STAGE_CODES = {"1": 1, "2": 2, "joint": 3}
+GAMMA_HISTORY = 64
+"""Executed steps of γ̂ kept for delayed timing interventions (the paper sweeps up to 12)."""
 
 
 class IndexPolicy(PreTrainedPolicy):
@@ -43,6 +45,10 @@ class IndexPolicy(PreTrainedPolicy):
         # (B, horizon) γ̂ of the latest chunk (after gamma_shift), a new tensor per query: the analyses
         # (lerobot_index.analysis.evaluate) record it whenever the object changes.
         self.last_gamma_chunk: Tensor | None = None
+        # (B, T) unshifted γ̂ predicted for the steps executed so far (latest GAMMA_HISTORY): the past a
+        # `gamma_shift` delay longer than what the current chunk holds reads from.
+        self._gamma_history: Tensor | None = None
+        self._raw_gamma: Tensor | None = None
         self._queue: deque[Tensor] = deque(maxlen=config.n_action_steps)
         if config.stage1_checkpoint and config.stage == "2" and not config.pretrained_path:
             self._load_stage1(Path(config.stage1_checkpoint))
@@ -112,6 +118,7 @@ class IndexPolicy(PreTrainedPolicy):
     def reset(self) -> None:
         self._queue.clear()
         self.last_gamma_chunk = None
+        self._gamma_history = None
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         loss, logs = self.model.compute_loss(batch)
@@ -121,13 +128,17 @@ class IndexPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        actions, gamma = self.model.predict_chunk(batch)
+        actions, gamma, self._raw_gamma = self.model.predict_chunk(batch, self._gamma_history)
         self.last_gamma_chunk = gamma
         return actions
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         if not self._queue:
-            chunk = self.predict_action_chunk(batch)[:, : self.config.n_action_steps]
+            n = self.config.n_action_steps
+            chunk = self.predict_action_chunk(batch)[:, :n]
             self._queue.extend(chunk.transpose(0, 1))
+            if self._raw_gamma is not None:  # what the executed steps' γ̂ was, before any shift
+                past = [] if self._gamma_history is None else [self._gamma_history]
+                self._gamma_history = torch.cat([*past, self._raw_gamma[:, :n]], dim=-1)[:, -GAMMA_HISTORY:]
         return self._queue.popleft()

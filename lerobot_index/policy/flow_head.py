@@ -121,13 +121,17 @@ class Stage1Flow:
         return x[..., :EEF_DIMS], gamma
 
 
-def shift_gamma(gamma: Tensor, shift: int) -> Tensor:
-    """The timing intervention on a γ̂ chunk (B, H): out[:, j] = γ̂[:, clamp(j − shift, 0, H − 1)].
+def shift_gamma(gamma: Tensor, shift: int, history: Tensor | None = None) -> Tensor:
+    """The timing intervention on a γ̂ chunk (B, H): out[:, j] = γ̂ at time j − shift.
 
-    shift < 0 advances γ̂ (later predictions move earlier), shift > 0 delays it; both stay within the
-    predicted chunk and pad with its edge values, so |shift| ≥ H makes the chunk constant.
+    shift < 0 advances γ̂ (later predictions move earlier), shift > 0 delays it. `history` (B, T) holds the
+    γ̂ predicted for the T steps already executed before this chunk (oldest first), so a delay reaches back
+    into earlier chunks: out[:, j] = cat(history, γ̂)[:, T + j − shift]. Times before the first prediction
+    and after the end of the chunk take the edge value (an advance past the horizon has nothing newer).
     """
     if shift == 0:
         return gamma
-    steps = torch.arange(gamma.shape[-1], device=gamma.device)
-    return gamma[..., (steps - shift).clamp(0, gamma.shape[-1] - 1)]
+    past = history if history is not None else gamma[..., :0]
+    extended = torch.cat([past, gamma], dim=-1)
+    steps = torch.arange(gamma.shape[-1], device=gamma.device) + past.shape[-1] - shift
+    return extended[..., steps.clamp(0, extended.shape[-1] - 1)]

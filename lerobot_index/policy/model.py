@@ -104,19 +104,22 @@ class IndexModel(nn.Module):
 
     # --- inference ------------------------------------------------------------------------------------
     @torch.no_grad()
-    def predict_chunk(self, batch: dict) -> tuple[Tensor, Tensor | None]:
-        """Normalised action chunk (B, H, 12) and the γ̂ chunk (B, H) the decoder saw (None if none)."""
+    def predict_chunk(
+        self, batch: dict, gamma_history: Tensor | None = None
+    ) -> tuple[Tensor, Tensor | None, Tensor | None]:
+        """Normalised action chunk (B, H, 12), the γ̂ chunk (B, H) the decoder saw and the unshifted γ̂
+        chunk (None without γ). `gamma_history`: γ̂ predicted for the executed steps before this chunk,
+        which a `gamma_shift` delay reads from (see `shift_gamma`)."""
         c = self.config
         context = self.backbone.encode(batch)
         bsz = context.z.shape[0]
         if self.projection is not None:
-            return self.projection(context.z).view(bsz, c.horizon, ACTION_DIMS), None
+            return self.projection(context.z).view(bsz, c.horizon, ACTION_DIMS), None, None
         if self.decoder is None:  # native: the flow is the whole 12-D action
             x = self.flow.sample(self._velocity(context), bsz, context.z.device, context.z.dtype)
-            return x, None
-        eef, gamma = self.stage1_sample(context)
-        if gamma is not None:
-            gamma = shift_gamma(gamma, c.gamma_shift)  # â_eef stays as predicted
+            return x, None, None
+        eef, raw = self.stage1_sample(context)
+        gamma = None if raw is None else shift_gamma(raw, c.gamma_shift, gamma_history)  # â_eef unchanged
         cond = self.condition(context, batch, None if c.vision_only else eef, gamma)
         hand = self.decoder.sample(cond)
-        return torch.cat([eef, hand], dim=-1), gamma
+        return torch.cat([eef, hand], dim=-1), gamma, raw

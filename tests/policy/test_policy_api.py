@@ -104,3 +104,25 @@ def test_last_gamma_chunk_is_a_new_batch_by_horizon_tensor_per_query():
     policy.select_action(obs)
     assert policy.last_gamma_chunk is not first and first.shape == (2, 8)
     assert ((first >= 0) & (first <= 1)).all()
+
+
+def test_shift_gamma_delay_reads_the_executed_history_before_the_chunk():
+    gamma = torch.tensor([[0.6, 0.7, 0.8, 0.9]])
+    history = torch.tensor([[0.1, 0.2, 0.3]])
+    assert torch.equal(shift_gamma(gamma, 2, history), torch.tensor([[0.2, 0.3, 0.6, 0.7]]))
+    assert torch.equal(shift_gamma(gamma, 9, history), torch.full((1, 4), 0.1))  # before the first step
+
+
+def test_gamma_delay_longer_than_the_horizon_uses_the_gamma_predicted_for_earlier_steps():
+    """Query 1 at t = 0 executes 6 steps; query 2 at t = 6 with a delay of 9 sees γ̂ predicted for
+    t − 9 = −3 .. 4: the first chunk's unshifted values (edge-padded before t = 0)."""
+    policy = small_policy(gamma_shift=9).eval()
+    obs = observation()
+    policy.reset()
+    policy.select_action(obs)
+    first_raw = policy._raw_gamma.clone()
+    for _ in range(6):
+        policy.select_action(obs)
+    used = policy.last_gamma_chunk
+    torch.testing.assert_close(used[:, 3:8], first_raw[:, 0:5])
+    torch.testing.assert_close(used[:, :3], first_raw[:, :1].expand(-1, 3))
