@@ -185,6 +185,8 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)  # workers share the cores: one BLAS thread each
+    # robosuite warns on every env build that GR-1 has no "legs"/"base" for the BASIC controller config
+    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
 
 
 # ---- the conversion

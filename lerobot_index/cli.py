@@ -342,6 +342,9 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(message)s"
     )
+    if not args.verbose:
+        # robosuite warns on every env build that GR-1 has no "legs"/"base" for the BASIC controller config
+        logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
     return int(args.func(args) or 0)
 
 
