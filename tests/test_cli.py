@@ -12,23 +12,56 @@ def demo_dir(tmp_path_factory):
     return out
 
 
-def test_demo_quick_runs_what_exists_and_reports_what_is_missing(demo_dir):
-    tmp_path = demo_dir
-    report = json.loads((tmp_path / "report.json").read_text())
-    assert report["stages"]["hand_intent"]["status"] == "done"
-    assert (tmp_path / "hand_intent" / "aperture_gamma.png").stat().st_size > 10_000
+def test_demo_quick_runs_every_stage(demo_dir):
+    report = json.loads((demo_dir / "report.json").read_text())
+    assert list(report["stages"]) == [
+        "hand_intent",
+        "collect",
+        "convert",
+        "train_stage1",
+        "train_stage2",
+        "eval",
+        "report",
+    ]
+    assert {s["status"] for s in report["stages"].values()} == {"done"}
     assert report["stages"]["collect"]["summary"]["demos"] == 3
-    assert (tmp_path / "collect" / "lift_fdh6.hdf5").is_file()
     assert report["stages"]["convert"]["summary"]["episodes"] == 3
-    assert (tmp_path / "convert" / "dataset" / "meta" / "index_intent.json").is_file()
-    statuses = {s["status"] for s in report["stages"].values()}
-    assert statuses <= {"done", "done (cached)", "not implemented yet"}
+
+
+def test_demo_quick_writes_every_artefact_of_the_report(demo_dir):
+    import matplotlib.image
+
+    for plot in (
+        "hand_intent/aperture_gamma.png",
+        "report/funnel.png",
+        "report/gamma_traces.png",
+        "report/contact_aligned.png",
+    ):
+        image = matplotlib.image.imread(demo_dir / plot)
+        assert image.shape[0] > 200 and image[..., :3].std() > 0.02, plot
+    assert (demo_dir / "report" / "demo_episode_0.rrd").stat().st_size > 10_000
+    assert list((demo_dir / "eval" / "videos" / "Lift").glob("*.mp4"))
+    assert (demo_dir / "train_stage2" / "train" / "checkpoints" / "last" / "pretrained_model").is_dir()
+    index = (demo_dir / "index.md").read_text()
+    for link in ("report/funnel.png", "report/contact_aligned.png", "report/demo_episode_0.rrd", ".mp4"):
+        assert link in index
+
+
+def test_demo_quick_report_numbers_agree_with_the_per_episode_records(demo_dir):
+    episodes = json.loads((demo_dir / "eval" / "episodes.json").read_text())
+    table = json.loads((demo_dir / "report" / "funnel_table.json").read_text())
+    pooled = table["InDex (tiny)"]["pooled"]["counts"]
+    assert pooled["episodes"] == len(episodes)
+    for event, key in (("reach", "reached"), ("grasp", "grasped"), ("task", "succeeded")):
+        assert pooled[event] == sum(bool(e["funnel"][key]) for e in episodes)
+    summary = json.loads((demo_dir / "report.json").read_text())["stages"]["eval"]["summary"]
+    assert summary["Lift"]["counts"] == pooled
 
 
 def test_demo_rerun_skips_finished_stages(demo_dir):
     main(["demo", "--quick", "--output-dir", str(demo_dir)])
     report = json.loads((demo_dir / "report.json").read_text())
-    assert {report["stages"][s]["status"] for s in ("hand_intent", "collect", "convert")} == {"done (cached)"}
+    assert {s["status"] for s in report["stages"].values()} == {"done (cached)"}
 
 
 def test_hands_lists_every_hand_model(capsys):
