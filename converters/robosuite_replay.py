@@ -28,7 +28,7 @@ from lerobot_index.converters.sources import SourceFile, check_lengths, check_ra
 from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.actions import ActionMapper
-from lerobot_index.envs.dex_sim import DexSim
+from lerobot_index.envs.dex_sim import DexSim, refresh_controllers
 
 ARM = "right"
 GRIPPER_TO_HAND = {"FourierRightHand": "fdh6", "InspireRightHand": "inspire"}
@@ -188,11 +188,7 @@ class RobosuiteReplayer:
     def _pose_after(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """EEF pose one control step after `state` under `action` (controllers refreshed from the state)."""
         self._set(state)
-        for robot in self.env.robots:
-            for part in robot.composite_controller.part_controllers.values():
-                part.update(force=True)
-            robot.composite_controller.update_state()
-            robot.composite_controller.reset()
+        refresh_controllers(self.env)
         self.env.step(action)
         return self.sim.eef_pose_base()
 

@@ -17,13 +17,12 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
+from lerobot_index.converters.annotate import APERTURE_KEY, GAMMA_KEY
 from lerobot_index.converters.problems import EpisodeError
 
 from lerobot_index.envs.actions import action_names, state_names
 from lerobot_index.intent import HandModel
 
-GAMMA_KEY = "index.gamma"
-APERTURE_KEY = "index.aperture"
 STATE_KEY = "observation.state"
 HAND_HISTORY_KEY = "observation.hand_history"
 IMAGE_PREFIX = "observation.images."

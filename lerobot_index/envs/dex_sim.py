@@ -55,6 +55,19 @@ this reference to the current orientation. Working poses sit near the reference,
 flip at pi that the absolute orientation (~178 degrees from the base frame) would sit right next to."""
 
 
+def refresh_controllers(env) -> None:
+    """Re-read every controller's joint state from the sim state just set, and re-aim its goal there.
+
+    robosuite caches each controller's joint state: after `set_state_from_flattened` the next step would
+    otherwise be computed from the previous pose.
+    """
+    for robot in env.robots:
+        for part in robot.composite_controller.part_controllers.values():
+            part.update(force=True)
+        robot.composite_controller.update_state()
+        robot.composite_controller.reset()
+
+
 @dataclass(frozen=True)
 class SimConfig:
     task: str = "Lift"

@@ -11,6 +11,8 @@ import json
 import h5py
 import numpy as np
 
+from lerobot_index.envs.dex_sim import refresh_controllers
+
 
 def env_from_file(f: h5py.File, **render_kwargs):
     """`suite.make(**env_info)` with the player's rendering options (no rendering by default)."""
@@ -33,13 +35,7 @@ def start_demo(env, demo: h5py.Group) -> None:
     env.sim.reset()
     env.sim.set_state_from_flattened(demo["states"][0])
     env.sim.forward()
-    # robosuite caches each controller's joint state: refresh it from the state just set, or the first
-    # replayed step is computed from the pre-reset pose.
-    for robot in env.robots:
-        for part in robot.composite_controller.part_controllers.values():
-            part.update(force=True)
-        robot.composite_controller.update_state()
-        robot.composite_controller.reset()
+    refresh_controllers(env)  # else the first replayed step starts from the pre-reset pose
 
 
 def replay_actions(env, demo: h5py.Group) -> tuple[np.ndarray, bool]:
