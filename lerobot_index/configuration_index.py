@@ -28,7 +28,10 @@ HAND_HISTORY_KEY = "observation.hand_history"
 STAGES = ("1", "2", "joint")
 HEADS = ("index", "native", "direct_projection")
 HAND_DECODERS = ("diffusion", "mlp")
-BACKBONES = ("tiny",)
+BACKBONES = ("tiny", "pi05", "smolvla")
+VLA_BACKBONES = ("pi05", "smolvla")
+PI05_SIZES = ("full", "tiny")
+VLA_DTYPES = ("float32", "bfloat16")
 NOISE_SCHEDULERS = ("DDPM", "DDIM")
 
 
@@ -84,9 +87,10 @@ class IndexConfig(PreTrainedConfig):
 
     # --- Backbone ------------------------------------------------------------------------------------
     backbone: str = "tiny"
-    """Context encoder hosting the Stage-1 expert. Only "tiny" so far (pi05 / smolvla: later)."""
+    """Context encoder hosting the Stage-1 expert: "tiny" (from scratch, CPU-sized), "pi05" (LeRobot's π0.5:
+    its VLM for z_VLA, its action expert as Stage 1) or "smolvla" (LeRobot's SmolVLA, the same way)."""
     image_size: int | None = 64
-    """Cameras are resized to this square size before encoding; None keeps the dataset's size."""
+    """`tiny` backbone: cameras are resized to this square size; None keeps the dataset's size."""
     vision_channels: tuple[int, ...] = (32, 64, 64)
     """Conv channels per camera; the first two convs have stride 2, the others stride 1."""
     spatial_keypoints: int = 32
@@ -97,6 +101,40 @@ class IndexConfig(PreTrainedConfig):
     """Hash buckets of the bag-of-words task embedding."""
     dropout: float = 0.0
     """Dropout in the Stage-1 expert's transformer layers."""
+
+    # --- Pretrained VLA backbones (pi05, smolvla) ------------------------------------------------------
+    pretrained_backbone_path: str | None = None
+    """LeRobot checkpoint of the VLA whose weights start the backbone: a Hub id ("lerobot/pi05_base",
+    "lerobot/smolvla_base") or a local directory with its `model.safetensors`. None: random weights. Only
+    read for a fresh policy (a saved InDex checkpoint holds the backbone's weights itself)."""
+    pi05_size: str = "full"
+    """pi05: "full" (PaliGemma 2B + Gemma 300M expert) or "tiny" (a random miniature of the same code, for
+    offline tests and CPU smoke runs)."""
+    vlm_model_name: str = "HuggingFaceTB/SmolVLM2-500M-Video-Instruct"
+    """smolvla: the VLM (Hub id or local directory) whose config and processor build SmolVLA's VLM."""
+    smolvla_vlm_layers: int = 16
+    """smolvla: VLM layers kept (SmolVLA's `num_vlm_layers`; smolvla_base uses 16)."""
+    tokenizer_name: str | None = None
+    """Tokenizer of the prompt (Hub id or local directory); None: the VLA's own (PaliGemma's for pi05,
+    `vlm_model_name` for smolvla)."""
+    tokenizer_max_length: int | None = None
+    """Prompt tokens (padded); None: the VLA's default (200 for pi05, 48 for smolvla)."""
+    vla_image_size: int | None = None
+    """Square size the cameras are resized (with padding) to for the VLA; None: its default (224 for pi05,
+    512 for smolvla)."""
+    vla_dtype: str = "float32"
+    """Precision of the VLA's transformer weights: "float32" or "bfloat16" (vision tower and norms stay
+    float32, as in LeRobot)."""
+    gradient_checkpointing: bool = False
+    """Recompute the VLA's activations in the backward pass (memory for time)."""
+    lora_rank: int = 0
+    """LoRA rank of the adapters injected into the VLA's action expert (0: no LoRA, the expert trains in
+    full). With adapters, the expert's other weights stay frozen."""
+    lora_alpha: int = 32
+    """LoRA α (the adapters' scale is α / rank)."""
+    lora_target_modules: str | None = None
+    """Regex (PEFT `target_modules`, names inside the VLA) of the adapted layers; None: the expert's
+    attention and MLP projections and the action/time projections."""
 
     # --- Stage 1: EEF–γ flow head --------------------------------------------------------------------
     expert_layers: int = 2
@@ -195,6 +233,8 @@ class IndexConfig(PreTrainedConfig):
             "backbone": (self.backbone, BACKBONES),
             "noise_scheduler": (self.noise_scheduler, NOISE_SCHEDULERS),
         }
+        choices["pi05_size"] = (self.pi05_size, PI05_SIZES)
+        choices["vla_dtype"] = (self.vla_dtype, VLA_DTYPES)
         for name, (value, allowed) in choices.items():
             if value not in allowed:
                 raise ValueError(f"IndexConfig.{name}={value!r}; expected one of {allowed}")
@@ -228,6 +268,15 @@ class IndexConfig(PreTrainedConfig):
             raise ValueError(f"freeze_backbone_steps={self.freeze_backbone_steps} must be >= 0")
         if self.head != "index" and self.stage != "1":
             raise ValueError(f"head={self.head!r} has a single training stage; got stage={self.stage!r}")
+        if self.lora_rank < 0:
+            raise ValueError(f"lora_rank={self.lora_rank} must be >= 0")
+        if self.lora_rank and self.backbone not in VLA_BACKBONES:
+            raise ValueError(
+                f"lora_rank applies to the VLA backbones {VLA_BACKBONES}; got backbone={self.backbone!r}"
+            )
+        if self.backbone == "pi05" and self.normalization_mapping.get("STATE") == NormalizationMode.MEAN_STD:
+            # π0.5 writes the normalised state into its prompt as 256 bins over [-1, 1].
+            self.normalization_mapping = {**self.normalization_mapping, "STATE": NormalizationMode.MIN_MAX}
         if self.dim_model % self.expert_heads != 0:
             raise ValueError(
                 f"dim_model={self.dim_model} must be divisible by expert_heads={self.expert_heads}"

@@ -114,6 +114,31 @@ class IndexPolicy(PreTrainedPolicy):
         }
         return [{"name": k, "params": params[k], "lr": lr} for k, lr in lrs.items() if params[k]]
 
+    # --- LeRobot's PEFT path (`lerobot-train --policy.path=<InDex checkpoint> --peft.r=…`) ------------
+    def _get_default_peft_targets(self) -> dict:
+        """LoRA on the VLA's action expert (the same layers as `lora_rank`), new heads trained in full."""
+        from lerobot_index.configuration_index import VLA_BACKBONES
+
+        if self.config.backbone not in VLA_BACKBONES:
+            return {"target_modules": "all-linear", "modules_to_save": []}
+        inner = self.config.lora_target_modules or type(self.model.backbone).default_lora_targets
+        heads = [name for name in ("model.decoder", "model.projection") if getattr(self.model, name[6:])]
+        return {"target_modules": rf"model\.backbone\.vla\.(?:{inner})", "modules_to_save": heads}
+
+    def _validate_peft_config(self, peft_config) -> None:
+        if self.config.lora_rank:
+            raise ValueError(
+                f"this InDex policy carries its own LoRA adapters (lora_rank={self.config.lora_rank}); drop "
+                " the --peft.* flags or train from a policy without them"
+            )
+        if not self.config.pretrained_path:
+            raise ValueError(
+                "LeRobot's --peft.* path adapts a trained policy: pass --policy.path=<an InDex checkpoint>. "
+                "To train InDex from a pretrained VLA with LoRA, use --policy.backbone=pi05 "
+                "--policy.pretrained_backbone_path=lerobot/pi05_base --policy.lora_rank=16 (see "
+                "policies_configs/index_pi05_stage1.json)"
+            )
+
     # --- LeRobot's policy API -------------------------------------------------------------------------
     def reset(self) -> None:
         self._queue.clear()

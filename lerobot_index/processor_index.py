@@ -1,6 +1,7 @@
 """`make_index_pre_post_processors`: LeRobot's default policy steps plus the γ target step.
 
-Preprocessor: rename -> batch dim -> device -> γ target (`index_intent_processor`) -> normalise. The γ step
+Preprocessor: rename -> batch dim -> device -> γ target (`index_intent_processor`) -> normalise -> (VLA
+backbones) prompt and tokenizer. The γ step
 must see the physical hand joint targets (rad), so it runs before the normaliser; it only acts on batches
 with an `action` (training), so inference passes straight through. Built from
 `make_default_policy_processor_steps`, the pipelines hold the steps lerobot-train / lerobot-eval override
@@ -52,6 +53,18 @@ def intent_calibration(config, dataset_meta: Any | None) -> IntentCalibration:
     return reference_calibration(config.hand)
 
 
+def language_steps(config) -> list:
+    """The VLA backbone's prompt steps (after the normaliser: π0.5 writes the normalised state into its
+    prompt); the `tiny` backbone reads the raw task string and needs none."""
+    if config.backbone == "pi05":
+        from lerobot_index.policy.backbones.pi05 import language_steps as steps
+    elif config.backbone == "smolvla":
+        from lerobot_index.policy.backbones.smolvla import language_steps as steps
+    else:
+        return []
+    return steps(config)
+
+
 def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None):
     """(preprocessor, postprocessor) for `IndexConfig`; LeRobot passes `dataset_meta` when it has one."""
     # lerobot-train passes dataset_meta only to reward models; make_policy leaves it on the config.
@@ -61,4 +74,5 @@ def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None
     if config.predicts_gamma:
         steps.append(IntentProcessorStep.from_calibration(intent_calibration(config, dataset_meta)))
     steps.append(s.normalize)
+    steps += language_steps(config)
     return make_policy_processor_pipelines(input_steps=steps, output_steps=[s.unnormalize, s.to_cpu])

@@ -79,3 +79,35 @@ def assert_same(a: dict, b: dict) -> None:
             assert torch.equal(a[k], b[k]), k
         else:
             assert a[k] == b[k], k
+
+
+def vla_overrides(backbone: str, assets: dict) -> dict:
+    """IndexConfig overrides of a miniature `pi05` / `smolvla` backbone (assets: `vla_assets` fixture)."""
+    if backbone == "pi05":
+        return {
+            "backbone": "pi05",
+            "pi05_size": "tiny",
+            "vla_image_size": IMAGE,
+            "tokenizer_name": str(assets["tokenizer"]),
+            "tokenizer_max_length": 32,
+        }
+    return {
+        "backbone": "smolvla",
+        "vlm_model_name": str(assets["smolvlm"]),
+        "smolvla_vlm_layers": 2,
+        "vla_image_size": 64,
+        "tokenizer_max_length": 16,
+    }
+
+
+def language(batch: dict, length: int = 16, seed: int = 0) -> dict:
+    """`batch` with prompt tokens, as the tokenizer step would write them (random ids, some padding)."""
+    g = torch.Generator().manual_seed(seed)
+    size = len(batch["task"])
+    mask = torch.arange(length)[None].expand(size, length) < torch.randint(
+        4, length + 1, (size, 1), generator=g
+    )
+    batch = dict(batch)
+    batch["observation.language.tokens"] = torch.randint(4, 200, (size, length), generator=g) * mask
+    batch["observation.language.attention_mask"] = mask
+    return batch

@@ -1,4 +1,4 @@
-"""Backbones behind one interface (`IndexBackbone`): `tiny` now, `pi05` / `smolvla` later."""
+"""Backbones behind one interface (`IndexBackbone`): `tiny`, `pi05`, `smolvla`."""
 
 from lerobot_index.policy.backbones.base import BackboneContext, IndexBackbone, make_backbone
 

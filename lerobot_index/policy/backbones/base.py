@@ -49,4 +49,12 @@ def make_backbone(config, expert_dim: int) -> IndexBackbone:
         from lerobot_index.policy.backbones.tiny import TinyBackbone
 
         return TinyBackbone(config, expert_dim)
-    raise ValueError(f"backbone={config.backbone!r} is not implemented; available: 'tiny'")
+    if config.backbone == "pi05":
+        from lerobot_index.policy.backbones.pi05 import Pi05Backbone
+
+        return Pi05Backbone(config, expert_dim)
+    if config.backbone == "smolvla":
+        from lerobot_index.policy.backbones.smolvla import SmolVLABackbone
+
+        return SmolVLABackbone(config, expert_dim)
+    raise ValueError(f"backbone={config.backbone!r}; available: 'tiny', 'pi05', 'smolvla'")
