@@ -180,7 +180,10 @@ class VLABackbone(IndexBackbone):
         file = resolve_weights(name_or_path)
         policy = self.lerobot_policy
         state = self.remap_state_dict(load_file(file))
-        missing, unexpected = policy.load_state_dict(state, strict=False)
+        try:
+            missing, unexpected = policy.load_state_dict(state, strict=False)
+        except RuntimeError as err:  # shapes differ: another VLA, variant or size
+            raise ValueError(f"{file}: not a checkpoint of this {type(policy).__name__}: {err}") from err
         if missing:
             raise ValueError(
                 f"{file}: {len(missing)} weights of the {type(policy).__name__} missing from the checkpoint "
