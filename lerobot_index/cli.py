@@ -137,9 +137,21 @@ def _cmd_trajectories(args: argparse.Namespace) -> int:
 
 
 def _cmd_viz(args: argparse.Namespace) -> int:
-    from lerobot_index.analysis.viz import record_dataset_episode
+    from lerobot_index.analysis.viz import record_dataset_episode, record_policy_rollout
 
-    out = record_dataset_episode(args.repo_id, Path(args.root), args.episode, Path(args.output))
+    out = Path(args.output)
+    if args.policy_path is not None:
+        if args.repo_id is not None or args.root is not None:
+            raise SystemExit("viz: give a dataset (--repo-id, --root) or a policy (--policy.path), not both")
+        record = record_policy_rollout(
+            Path(args.policy_path), out, args.task, args.seed, args.hand, args.episode_length, args.device
+        )
+        funnel = {k: v for k, v in record["funnel"].items() if k.startswith("first_")}
+        print(f"{args.task} seed {args.seed}: {len(record['steps'])} steps, funnel {json.dumps(funnel)}")
+    elif args.repo_id is None or args.root is None:
+        raise SystemExit("viz: give --repo-id and --root (a dataset episode) or --policy.path (a rollout)")
+    else:
+        record_dataset_episode(args.repo_id, Path(args.root), args.episode, out)
     print(f"rerun recording written to {out}; open it with: rerun {out}")
     return 0
 
@@ -165,6 +177,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             n_episodes=args.n_episodes,
             seed=args.seed,
             max_videos=args.max_videos,
+            max_recordings=args.max_recordings,
             episode_length=args.episode_length,
             device=args.device,
         )
@@ -286,6 +299,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--n-episodes", type=int, default=50, help="episodes per task (seeds seed..seed+n-1)")
     ev.add_argument("--seed", type=int, default=1000, help="first episode seed")
     ev.add_argument("--max-videos", type=int, default=10, help="episodes per task rendered to mp4")
+    ev.add_argument(
+        "--max-recordings",
+        type=int,
+        default=0,
+        help="episodes per task written as rerun recordings (recordings/<task>/eval_episode_<i>.rrd)",
+    )
     ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
     ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
     ev.set_defaults(func=_cmd_eval)
@@ -325,10 +344,25 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--output-dir", default="outputs/trajectories")
     tr.set_defaults(func=_cmd_trajectories)
 
-    viz = sub.add_parser("viz", help="a rerun recording of a dataset episode (cameras, EEF path, hand, γ)")
-    viz.add_argument("--repo-id", required=True)
-    viz.add_argument("--root", required=True)
-    viz.add_argument("--episode", type=int, default=0)
+    viz = sub.add_parser(
+        "viz",
+        help="a rerun recording of a dataset episode or a policy rollout (cameras, EEF path, hand, γ, γ̂)",
+        description="Dataset episode: --repo-id, --root, --episode. Policy rollout: --policy.path, --task, "
+        "--seed (one `lerobot-index eval` episode; `eval --max-recordings N` records N of an evaluation).",
+    )
+    data = viz.add_argument_group("dataset episode")
+    data.add_argument("--repo-id", default=None)
+    data.add_argument("--root", default=None)
+    data.add_argument("--episode", type=int, default=0)
+    roll = viz.add_argument_group("policy rollout")
+    roll.add_argument(
+        "--policy.path", "--policy-path", dest="policy_path", default=None, help="pretrained_model/ folder"
+    )
+    roll.add_argument("--task", default="Lift", help="Lift, Stack, PickPlaceCan or NutAssemblyRound")
+    roll.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
+    roll.add_argument("--seed", type=int, default=1000, help="env seed and policy noise seed")
+    roll.add_argument("--episode-length", type=int, default=None, help="control steps (default: horizon)")
+    roll.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
     viz.add_argument("--output", default="outputs/viz/episode.rrd")
     viz.set_defaults(func=_cmd_viz)
 

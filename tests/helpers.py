@@ -123,3 +123,74 @@ def make_act_checkpoint(directory: Path, image_size: int = 64) -> Path:
     pre.save_pretrained(directory)
     post.save_pretrained(directory)
     return directory
+
+
+def rrd_columns(path: Path, entity: str, column: str) -> dict[int, list]:
+    """{frame: values} of one component column (e.g. "Scalars:scalars") of `entity` in a `.rrd` file."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # rerun's reader API is moving
+        import rerun.recording
+
+        recording = rerun.recording.load_recording(path)
+    out: dict[int, list] = {}
+    for chunk in recording.chunks():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        frames = batch.column("frame").to_pylist() if "frame" in batch.schema.names else [-1] * batch.num_rows
+        for frame, value in zip(frames, batch.column(column).to_pylist(), strict=True):
+            out.setdefault(frame, []).extend(value)
+    return dict(sorted(out.items()))
+
+
+def rrd_entities(path: Path) -> set[str]:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import rerun.recording
+
+        recording = rerun.recording.load_recording(path)
+    return {c.entity_path for c in recording.schema().component_columns()} - {"/__properties"}
+
+
+def synthetic_rollout(n: int = 6, image_size: int = 8, **funnel) -> dict:
+    """Arguments of `record_rollout` for an n-step FDH-6 rollout that never touched a simulator: a hand
+    closing from the open pre-shape, first funnel events from `funnel` (e.g. first_reach_step=2)."""
+    from lerobot_index.analysis.viz import HandIntent
+    from lerobot_index.intent import IntentBounds
+
+    rng = np.random.default_rng(0)
+    hand = closing_hand_actions("fdh6", n + 1, rng)
+    states = np.concatenate([rng.normal(0, 0.1, (n, 6)), hand[:-1]], axis=1)
+    actions = np.concatenate([rng.normal(0, 0.01, (n, 6)), hand[1:]], axis=1)
+    events = {k: None for k in ("first_reach_step", "first_grasp_step", "first_grasp_held_step")}
+    steps = [
+        {"step": t, "reach_distance": 0.1 - 0.01 * t, "contacts": t // 2, "grasp": t > n // 2}
+        for t in range(n)
+    ]
+    episode = {
+        "task": "Lift",
+        "seed": 7,
+        "policy_seed": 7,
+        "episode": 0,
+        "funnel": {**events, "first_success_step": None, **funnel},
+        "steps": steps,
+        "gamma_chunks": [{"step": 0, "gamma_hat": list(np.linspace(0, 1, n))}],
+    }
+    images = {
+        role: rng.integers(0, 255, (n, image_size, image_size, 3), dtype=np.uint8)
+        for role in ("global", "wrist")
+    }
+    return {
+        "episode": episode,
+        "images": images,
+        "states": states,
+        "actions": actions,
+        "intent": HandIntent("fdh6", IntentBounds(d_min=-0.06, d_max=0.05), "signed"),
+        "fps": 30,
+        "task": "lift the red cube",
+        "hand": "fdh6",
+    }

@@ -4,6 +4,7 @@ LeRobot's `eval_info.json` keeps only success. This runs LeRobot's own `rollout(
 policy calls as `lerobot-eval`) one seeded episode at a time and keeps everything: per-episode seed, first
 reach / grasp-held / success step, per-step contacts, grasp-point distance and EEF position, the policy's
 γ̂ chunks where it exposes them (`policy.last_gamma_chunk`), pooled integer counts and the funnel rates.
+The first `max_recordings` episodes per task are also written as rerun recordings (`analysis.viz`).
 InDex, ACT and Diffusion Policy checkpoints all go through this one path.
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
 from lerobot_index.envs.funnel import pooled_funnel
 
 logger = logging.getLogger(__name__)
@@ -37,6 +39,9 @@ class EvalSettings:
     seed: int = 1000
     max_videos: int = 10
     """Episodes per task rendered to mp4 (LeRobot's usual eval videos)."""
+    max_recordings: int = 0
+    """Episodes per task written as rerun recordings, `recordings/<task>/eval_episode_<i>.rrd`: both
+    cameras, EEF path, hand joints, γ̂, γ and aperture, funnel events (see `lerobot_index.analysis.viz`)."""
     episode_length: int | None = None
     """None = the task's default horizon."""
     device: str | None = None
@@ -123,6 +128,12 @@ def evaluate_policy(settings: EvalSettings) -> dict:
             )
         env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
         vec = env_cfg.create_envs(n_envs=1, use_async_envs=False)[env_cfg.type][0]
+        instruction = vec.call("task_description")[0]
+        intent = (
+            HandIntent.from_preprocessor(preprocessor, instruction, settings.hand)
+            if settings.max_recordings > 0
+            else None
+        )
         try:
             for i in tqdm(range(settings.n_episodes), desc=f"eval {task}"):
                 seed = settings.seed + i
@@ -130,6 +141,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                 frames: list[np.ndarray] = []
                 gammas: list[dict] = []
                 want_video = i < settings.max_videos
+                want_recording = i < settings.max_recordings
 
                 def render(env, frames=frames, want_video=want_video):
                     if want_video:
@@ -142,7 +154,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                 # evaluated (e.g. at every offset of the γ̂ timing sweep).
                 torch.manual_seed(seed)
                 with torch.no_grad(), autocast:
-                    rollout(
+                    data = rollout(
                         vec,
                         policy,
                         env_preprocessor=env_pre,
@@ -150,6 +162,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                         preprocessor=preprocessor,
                         postprocessor=postprocessor,
                         seeds=[env_seed],
+                        return_observations=want_recording,
                         render_callback=render,
                         predicted_latents_callback=_gamma_recorder(gammas),
                     )
@@ -164,6 +177,22 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                     video.parent.mkdir(parents=True, exist_ok=True)
                     write_video(video, np.stack(frames[:-1] if len(frames) > 1 else frames), fps=env_cfg.fps)
                     record["video"] = str(video.relative_to(out))
+                if want_recording:
+                    rrd = out / "recordings" / task / f"eval_episode_{i}.rrd"
+                    images, states, actions = rollout_arrays(data, len(record["steps"]))
+                    record_rollout(
+                        rrd,
+                        record,
+                        images,
+                        states,
+                        actions,
+                        intent,
+                        env_cfg.fps,
+                        instruction,
+                        settings.hand,
+                        str(path),
+                    )
+                    record["recording"] = str(rrd.relative_to(out))
                 episodes.append(record)
         finally:
             vec.close()
