@@ -201,7 +201,8 @@ def _train_stage2_stage(stage_dir: Path, quick: bool) -> dict:
 
 
 def _eval_stage(stage_dir: Path, quick: bool) -> dict:
-    """The trained policy on robosuite Lift through LeRobot's rollout, with the funnel record."""
+    """The trained policy on robosuite Lift through LeRobot's rollout, with the funnel record and a rerun
+    recording of the first episode."""
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
     s = scale(quick)
@@ -213,6 +214,7 @@ def _eval_stage(stage_dir: Path, quick: bool) -> dict:
             n_episodes=s.eval_episodes,
             episode_length=s.eval_episode_length,
             max_videos=4,
+            max_recordings=1,
         )
     )
     return {"Lift": summary["per_task"]["Lift"]}
@@ -296,7 +298,13 @@ def _write_markdown(output_dir: Path, report: dict) -> None:
             lines += ["", f"### {caption}", "", f"![{caption}]({rel})"]
     if (output_dir / "report" / "funnel.md").is_file():
         lines += ["", "### Funnel table", "", (output_dir / "report" / "funnel.md").read_text()]
-    links = [("report/demo_episode_0.rrd", "rerun recording of demonstration 0 (`rerun <file>`)")]
+    links = [
+        ("report/demo_episode_0.rrd", "rerun recording of demonstration 0 (`rerun <file>`)"),
+        (
+            "eval/recordings/Lift/eval_episode_0.rrd",
+            "rerun recording of eval rollout 0, with γ̂ and the funnel",
+        ),
+    ]
     links += [
         (str(p.relative_to(output_dir)), "eval video") for p in sorted(output_dir.glob("eval/videos/*/*.mp4"))
     ]

@@ -40,10 +40,17 @@ def test_demo_quick_writes_every_artefact_of_the_report(demo_dir):
         image = matplotlib.image.imread(demo_dir / plot)
         assert image.shape[0] > 200 and image[..., :3].std() > 0.02, plot
     assert (demo_dir / "report" / "demo_episode_0.rrd").stat().st_size > 10_000
+    assert (demo_dir / "eval" / "recordings" / "Lift" / "eval_episode_0.rrd").stat().st_size > 10_000
     assert list((demo_dir / "eval" / "videos" / "Lift").glob("*.mp4"))
     assert (demo_dir / "train_stage2" / "train" / "checkpoints" / "last" / "pretrained_model").is_dir()
     index = (demo_dir / "index.md").read_text()
-    for link in ("report/funnel.png", "report/contact_aligned.png", "report/demo_episode_0.rrd", ".mp4"):
+    for link in (
+        "report/funnel.png",
+        "report/contact_aligned.png",
+        "report/demo_episode_0.rrd",
+        "eval/recordings/Lift/eval_episode_0.rrd",
+        ".mp4",
+    ):
         assert link in index
 
 
