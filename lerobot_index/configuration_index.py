@@ -126,7 +126,9 @@ class IndexConfig(PreTrainedConfig):
     """Precision of the VLA's transformer weights: "float32" or "bfloat16" (vision tower and norms stay
     float32, as in LeRobot)."""
     gradient_checkpointing: bool = False
-    """Recompute the VLA's activations in the backward pass (memory for time)."""
+    """VLA backbones: keep only the inputs of the VLM prefix pass and of each expert pass for the backward
+    pass, and recompute their activations there (memory for time; most useful in Stage 2, whose Stage-1
+    sampling holds `num_flow_steps` expert passes)."""
     lora_rank: int = 0
     """LoRA rank of the adapters injected into the VLA's action expert (0: no LoRA, the expert trains in
     full). With adapters, the expert's other weights stay frozen."""
@@ -274,6 +276,8 @@ class IndexConfig(PreTrainedConfig):
             raise ValueError(
                 f"lora_rank applies to the VLA backbones {VLA_BACKBONES}; got backbone={self.backbone!r}"
             )
+        if self.gradient_checkpointing and self.backbone not in VLA_BACKBONES:
+            raise ValueError(f"gradient_checkpointing applies to the VLA backbones {VLA_BACKBONES}")
         if self.backbone == "pi05" and self.normalization_mapping.get("STATE") == NormalizationMode.MEAN_STD:
             # π0.5 writes the normalised state into its prompt as 256 bins over [-1, 1].
             self.normalization_mapping = {**self.normalization_mapping, "STATE": NormalizationMode.MIN_MAX}

@@ -134,3 +134,53 @@ def test_saved_index_policy_does_not_reread_the_backbone_checkpoint(vla, lerobot
     shutil.rmtree(path)  # the InDex checkpoint alone must be enough
     reloaded = IndexPolicy.from_pretrained(tmp_path / "index")
     torch.testing.assert_close(_actions(reloaded), _actions(policy), rtol=0, atol=0)
+
+
+def _gradients(policy: IndexPolicy) -> dict:
+    policy.train()
+    torch.manual_seed(5)
+    loss, _ = policy(language(training_batch()))
+    loss.backward()
+    return {n: p.grad.clone() for n, p in policy.named_parameters() if p.grad is not None}
+
+
+@pytest.mark.parametrize("stage", ["1", "2"])
+def test_gradient_checkpointing_gives_the_same_gradients(vla, stage):
+    plain = _gradients(small_policy(**vla[1], stage=stage))
+    checkpointed = _gradients(small_policy(**vla[1], stage=stage, gradient_checkpointing=True))
+    assert plain.keys() == checkpointed.keys() and plain
+    for name in plain:
+        torch.testing.assert_close(checkpointed[name], plain[name], rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_bfloat16_vla_trains_with_finite_loss_and_float32_decoder(vla):
+    policy = small_policy(**vla[1], vla_dtype="bfloat16")
+    vlm_dtypes = {p.dtype for p in policy.model.encoder_parameters()}
+    assert torch.bfloat16 in vlm_dtypes
+    assert all(p.dtype == torch.float32 for p in policy.model.decoder_parameters())
+    loss, _ = policy(language(training_batch()))
+    loss.backward()
+    assert torch.isfinite(loss)
+    policy.eval()
+    assert torch.isfinite(policy.predict_action_chunk(language(observation()))).all()
+
+
+def _saved_activation_bytes(policy: IndexPolicy) -> int:
+    """Bytes autograd keeps for the backward pass of one Stage-2 loss (what checkpointing trades away)."""
+    saved = []
+
+    def pack(tensor):
+        saved.append(tensor.numel() * tensor.element_size())
+        return tensor
+
+    policy.train()
+    torch.manual_seed(5)
+    with torch.autograd.graph.saved_tensors_hooks(pack, lambda tensor: tensor):
+        policy(language(training_batch()))
+    return sum(saved)
+
+
+def test_gradient_checkpointing_keeps_fewer_activations(vla):
+    plain = _saved_activation_bytes(small_policy(**vla[1], stage="2"))
+    checkpointed = _saved_activation_bytes(small_policy(**vla[1], stage="2", gradient_checkpointing=True))
+    assert checkpointed < 0.5 * plain, (checkpointed, plain)

@@ -74,7 +74,6 @@ def pi05_config(config, action_dim: int):
         n_action_steps=config.n_action_steps,
         image_resolution=(size, size),
         tokenizer_max_length=config.tokenizer_max_length or DEFAULT_TOKENIZER_MAX_LENGTH,
-        gradient_checkpointing=config.gradient_checkpointing,
         num_inference_steps=config.num_flow_steps,
         push_to_hub=False,
     )

@@ -11,7 +11,7 @@ The VLM's architecture and processor come from `vlm_model_name` (a Hub id or a l
 from __future__ import annotations
 
 import torch
-from lerobot.policies.common.vla_utils import clone_past_key_values, make_att_2d_masks
+from lerobot.policies.common.vla_utils import make_att_2d_masks
 from torch import Tensor
 
 from lerobot_index.policy.backbones.vla import VLABackbone, with_features
@@ -77,10 +77,6 @@ class SmolVLABackbone(VLABackbone):
             use_cache=True,
         )
         return hidden, cache
-
-    def expert_cache(self, cache):
-        # SmolVLA's self-attention layers append the action tokens' keys to the cache they are given.
-        return clone_past_key_values(cache)
 
     def remap_state_dict(self, state: dict[str, Tensor]) -> dict[str, Tensor]:
         return state  # SmolVLA checkpoints are saved in SmolVLAPolicy's own keys

@@ -33,6 +33,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.common.vla_utils import pad_vector
 from lerobot.utils.constants import ACTION, OBS_LANGUAGE_ATTENTION_MASK, OBS_LANGUAGE_TOKENS, OBS_STATE
 from torch import Tensor, nn
+from torch.utils.checkpoint import checkpoint
 
 from lerobot_index.policy.backbones.base import BackboneContext, IndexBackbone
 
@@ -100,6 +101,7 @@ class VLABackbone(IndexBackbone):
                 f"{self.max_action_dim} (max_action_dim)"
             )
         self.dim = self.hidden_size()
+        self.gradient_checkpointing = config.gradient_checkpointing
         # Weights come from the backbone checkpoint only for a fresh InDex: a saved InDex policy already
         # holds them (from_pretrained fills them right after this constructor).
         if config.pretrained_backbone_path and not config.pretrained_path:
@@ -139,21 +141,29 @@ class VLABackbone(IndexBackbone):
         return batch[OBS_LANGUAGE_TOKENS], batch[OBS_LANGUAGE_ATTENTION_MASK]
 
     # --- the backbone interface -----------------------------------------------------------------------
+    def _checkpointed(self, fn, *args):
+        """`fn(*args)`, its activations recomputed in the backward pass when `gradient_checkpointing` is on.
+        Whole passes are checkpointed here: LeRobot's per-layer switches turn the prefix's KV cache off
+        (the VLM then returns none), which the two-pass design needs."""
+        if self.gradient_checkpointing and self.training and torch.is_grad_enabled():
+            return checkpoint(fn, *args, use_reentrant=False, preserve_rng_state=False)
+        return fn(*args)
+
     def encode(self, batch: dict[str, Tensor]) -> VLAContext:
         embeddings, pad_masks, att_masks = self.prefix(batch)
-        hidden, cache = self.prefill(embeddings, pad_masks, att_masks)
+        hidden, cache = self._checkpointed(self.prefill, embeddings, pad_masks, att_masks)
         return VLAContext(tokens=hidden, z=pooled(hidden, pad_masks), pad_masks=pad_masks, cache=cache)
 
     def velocity(self, context: BackboneContext, x_t: Tensor, time: Tensor) -> Tensor:
         if self.expert_dim == 0:
             raise RuntimeError("this backbone was built without a Stage-1 expert (direct projection)")
         padded = pad_vector(x_t.to(torch.float32), self.max_action_dim)
-        v = self.vla.denoise_step(context.pad_masks, self.expert_cache(context.cache), padded, time.float())
-        return v[..., : x_t.shape[-1]].to(x_t.dtype)
 
-    def expert_cache(self, cache: Any) -> Any:
-        """The cache handed to one expert call (a VLA that appends to it gets a copy)."""
-        return cache
+        def expert(x: Tensor, t: Tensor) -> Tensor:
+            return self.vla.denoise_step(context.pad_masks, context.cache, x, t)
+
+        v = self._checkpointed(expert, padded, time.float())
+        return v[..., : x_t.shape[-1]].to(x_t.dtype)
 
     def _lora_owned(self) -> set[str]:
         """Names (inside `vla`) of the weights an adapter wraps: PEFT keeps them frozen."""
