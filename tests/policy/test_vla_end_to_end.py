@@ -43,12 +43,19 @@ def test_pi05_with_lora_trains_both_stages_and_acts_in_lerobot_eval(policy_datas
 
 
 @pytest.mark.slow
-def test_smolvla_adapted_with_lerobots_peft_flags_reloads_in_lerobot_eval(policy_dataset, vla_assets, tmp_path):
+def test_smolvla_adapted_with_lerobots_peft_flags_reloads_in_lerobot_eval(
+    policy_dataset, vla_assets, tmp_path
+):
     flags = _flags(vla_overrides("smolvla", vla_assets))
     _train(policy_dataset, tmp_path / "stage1", "--policy.type=index", *flags, "--steps=2")
     stage1 = (tmp_path / "stage1/checkpoints/last/pretrained_model").resolve()
     log = _train(
-        policy_dataset, tmp_path / "peft", f"--policy.path={stage1}", "--policy.stage=2", "--peft.r=4", "--steps=2"
+        policy_dataset,
+        tmp_path / "peft",
+        f"--policy.path={stage1}",
+        "--policy.stage=2",
+        "--peft.r=4",
+        "--steps=2",
     )
     adapter = tmp_path / "peft/checkpoints/last/pretrained_model"
     assert (adapter / "adapter_config.json").is_file(), log[-3000:]
