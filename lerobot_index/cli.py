@@ -180,6 +180,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             max_recordings=args.max_recordings,
             episode_length=args.episode_length,
             device=args.device,
+            workers=args.workers,
         )
     )
     print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
@@ -304,6 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         help="episodes per task written as rerun recordings (recordings/<task>/eval_episode_<i>.rrd)",
+    )
+    ev.add_argument(
+        "--workers", type=int, default=1, help="processes sharing the episodes (same records as 1)"
     )
     ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
     ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")

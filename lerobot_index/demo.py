@@ -215,6 +215,7 @@ def _eval_stage(stage_dir: Path, quick: bool) -> dict:
             episode_length=s.eval_episode_length,
             max_videos=4,
             max_recordings=1,
+            workers=2,  # one renderer + single-threaded policy per core; records as with one worker
         )
     )
     return {"Lift": summary["per_task"]["Lift"]}

@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import json
 import logging
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
+from itertools import chain
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +56,9 @@ class EvalSettings:
     same_initial_state: bool = False
     """Every episode starts from the env seed `seed` (one nominal initial state); only the policy's
     sampling noise differs (torch seed `seed + i`): stochastic rollouts for `lerobot-index trajectories`."""
+    workers: int = 1
+    """Processes sharing the episodes (each with its own env and policy copy). Every episode is seeded on
+    its own (env seed, torch seed), so the records do not depend on how episodes are split."""
     torch_threads: int | None = 1
     """Torch CPU threads (None = torch's default). Batch-1 queries of small policies are many tiny ops:
     measured here, one thread answers a tiny InDex DDPM-100 query in 0.22 s where two threads spinning
@@ -84,18 +90,45 @@ def _gamma_recorder(records: list):
 def evaluate_policy(settings: EvalSettings) -> dict:
     """Run the evaluation; writes `episodes.json`, `funnel.json` and videos under `settings.output_dir`."""
     from lerobot.configs.policies import PreTrainedConfig
+
+    import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
+
+    out = Path(settings.output_dir)
+    (out / "videos").mkdir(parents=True, exist_ok=True)
+    jobs = [(task, i) for task in settings.tasks for i in range(settings.n_episodes)]
+    workers = max(1, min(settings.workers, len(jobs)))
+    if workers == 1:
+        episodes = _run_episodes(settings, jobs)
+    else:
+        shards = [jobs[w::workers] for w in range(workers)]
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            parts = list(pool.map(_run_episodes, [settings] * workers, shards))
+        order = {job: n for n, job in enumerate(jobs)}
+        episodes = sorted(chain.from_iterable(parts), key=lambda e: order[(e["task"], e["episode"])])
+
+    summary = summarize(episodes, settings.tasks)
+    summary["settings"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(settings).items()}
+    summary["policy_type"] = PreTrainedConfig.from_pretrained(Path(settings.policy_path).resolve()).type
+    (out / "episodes.json").write_text(json.dumps(episodes) + "\n")
+    (out / "funnel.json").write_text(json.dumps(summary, indent=2) + "\n")
+    logger.info("eval written to %s", out)
+    return summary
+
+
+def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[dict]:
+    """The records of the (task, episode index) `jobs`, in order; videos and recordings written."""
+    from lerobot.configs.policies import PreTrainedConfig
     from lerobot.envs.factory import make_env_pre_post_processors
     from lerobot.policies.factory import make_policy, make_pre_post_processors
     from lerobot.scripts.lerobot_eval import rollout
     from lerobot.utils.io_utils import write_video
 
-    import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
+    import lerobot_index  # noqa: F401  (also in a spawned worker)
     from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 
     if settings.torch_threads is not None:
         torch.set_num_threads(settings.torch_threads)
     out = Path(settings.output_dir)
-    (out / "videos").mkdir(parents=True, exist_ok=True)
     path = Path(settings.policy_path).resolve()
     policy_cfg = PreTrainedConfig.from_pretrained(path)
     policy_cfg.pretrained_path = path
@@ -107,7 +140,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
 
     episodes: list[dict] = []
     policy = preprocessor = postprocessor = None
-    for task in settings.tasks:
+    for task in dict.fromkeys(task for task, _ in jobs):
         env_cfg = RobosuiteDexEnvConfig(
             task=task,
             hand=settings.hand,
@@ -135,7 +168,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
             else None
         )
         try:
-            for i in tqdm(range(settings.n_episodes), desc=f"eval {task}"):
+            for i in tqdm([i for t, i in jobs if t == task], desc=f"eval {task}"):
                 seed = settings.seed + i
                 env_seed = settings.seed if settings.same_initial_state else seed
                 frames: list[np.ndarray] = []
@@ -196,14 +229,7 @@ def evaluate_policy(settings: EvalSettings) -> dict:
                 episodes.append(record)
         finally:
             vec.close()
-
-    summary = summarize(episodes, settings.tasks)
-    summary["settings"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(settings).items()}
-    summary["policy_type"] = policy_cfg.type
-    (out / "episodes.json").write_text(json.dumps(episodes) + "\n")
-    (out / "funnel.json").write_text(json.dumps(summary, indent=2) + "\n")
-    logger.info("eval written to %s", out)
-    return summary
+    return episodes
 
 
 def summarize(episodes: list[dict], tasks: list[str]) -> dict:
