@@ -122,7 +122,8 @@ class IndexPolicy(PreTrainedPolicy):
         if self.config.backbone not in VLA_BACKBONES:
             return {"target_modules": "all-linear", "modules_to_save": []}
         inner = self.config.lora_target_modules or type(self.model.backbone).default_lora_targets
-        heads = [name for name in ("model.decoder", "model.projection") if getattr(self.model, name[6:])]
+        new_heads = ("decoder", "projection")
+        heads = [f"model.{name}" for name in new_heads if getattr(self.model, name) is not None]
         return {"target_modules": rf"model\.backbone\.vla\.(?:{inner})", "modules_to_save": heads}
 
     def _validate_peft_config(self, peft_config) -> None:
