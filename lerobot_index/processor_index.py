@@ -24,6 +24,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 
 from lerobot_index.intent import ALL_TASKS, INTENT_META_FILE, IntentBounds, IntentCalibration, get_hand_model
 from lerobot_index.intent.processor import IntentProcessorStep
+from lerobot_index.policy.backbones.base import backbone_class
 
 logger = logging.getLogger(__name__)
 
@@ -53,18 +54,6 @@ def intent_calibration(config, dataset_meta: Any | None) -> IntentCalibration:
     return reference_calibration(config.hand)
 
 
-def language_steps(config) -> list:
-    """The VLA backbone's prompt steps (after the normaliser: π0.5 writes the normalised state into its
-    prompt); the `tiny` backbone reads the raw task string and needs none."""
-    if config.backbone == "pi05":
-        from lerobot_index.policy.backbones.pi05 import language_steps as steps
-    elif config.backbone == "smolvla":
-        from lerobot_index.policy.backbones.smolvla import language_steps as steps
-    else:
-        return []
-    return steps(config)
-
-
 def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None):
     """(preprocessor, postprocessor) for `IndexConfig`; LeRobot passes `dataset_meta` when it has one."""
     # lerobot-train passes dataset_meta only to reward models; make_policy leaves it on the config.
@@ -74,5 +63,6 @@ def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None
     if config.predicts_gamma:
         steps.append(IntentProcessorStep.from_calibration(intent_calibration(config, dataset_meta)))
     steps.append(s.normalize)
-    steps += language_steps(config)
+    # After the normaliser: π0.5 writes the normalised state into its prompt.
+    steps += backbone_class(config.backbone).language_steps(config)
     return make_policy_processor_pipelines(input_steps=steps, output_steps=[s.unnormalize, s.to_cpu])

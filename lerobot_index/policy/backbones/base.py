@@ -8,6 +8,7 @@ VLM's attention) drop in without touching the flow, the decoders or the policy.
 
 from __future__ import annotations
 
+import importlib
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -42,19 +43,28 @@ class IndexBackbone(nn.Module, ABC):
     def expert_parameters(self) -> list[nn.Parameter]:
         """The hosted Stage-1 expert."""
 
+    @classmethod
+    def language_steps(cls, config) -> list:
+        """Preprocessor steps after the normaliser that turn `task` into the prompt the backbone reads
+        (none: the batch's raw task string is enough)."""
+        return []
+
+
+BACKBONES = {
+    "tiny": "lerobot_index.policy.backbones.tiny:TinyBackbone",
+    "pi05": "lerobot_index.policy.backbones.pi05:Pi05Backbone",
+    "smolvla": "lerobot_index.policy.backbones.smolvla:SmolVLABackbone",
+}
+"""Backbone name -> class, imported on first use (the VLAs pull in transformers)."""
+
+
+def backbone_class(name: str) -> type[IndexBackbone]:
+    if name not in BACKBONES:
+        raise ValueError(f"backbone={name!r}; available: {sorted(BACKBONES)}")
+    module, cls = BACKBONES[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
 
 def make_backbone(config, expert_dim: int) -> IndexBackbone:
     """The configured backbone; `expert_dim` = Stage-1 flow channels (0: no expert, direct projection)."""
-    if config.backbone == "tiny":
-        from lerobot_index.policy.backbones.tiny import TinyBackbone
-
-        return TinyBackbone(config, expert_dim)
-    if config.backbone == "pi05":
-        from lerobot_index.policy.backbones.pi05 import Pi05Backbone
-
-        return Pi05Backbone(config, expert_dim)
-    if config.backbone == "smolvla":
-        from lerobot_index.policy.backbones.smolvla import SmolVLABackbone
-
-        return SmolVLABackbone(config, expert_dim)
-    raise ValueError(f"backbone={config.backbone!r}; available: 'tiny', 'pi05', 'smolvla'")
+    return backbone_class(config.backbone)(config, expert_dim)

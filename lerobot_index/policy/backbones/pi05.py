@@ -2,8 +2,8 @@
 
 The paper's best model. Stage 1 is π0.5's own flow-matching expert predicting `[a_eef, s_γ]`; the state
 reaches the VLM as π0.5 expects it, as 256-bin tokens in the prompt (`Pi05PrepareStateTokenizerProcessorStep`
-and the PaliGemma tokenizer, added to InDex's preprocessor by `language_steps`), so the state is normalised
-to [-1, 1] for this backbone.
+and the PaliGemma tokenizer, added to InDex's preprocessor by `Pi05Backbone.language_steps`), so the
+state is normalised to [-1, 1] for this backbone.
 
 `pi05_size="tiny"` builds a randomly initialised miniature (2-layer, 64-wide VLM and expert, a one-layer
 32-wide SigLIP) through exactly the same classes and code paths, for offline tests and CPU smoke runs;
@@ -19,7 +19,12 @@ import torch
 from lerobot.policies.common.vla_utils import make_att_2d_masks, prepare_attention_masks_4d
 from torch import Tensor, nn
 
-from lerobot_index.policy.backbones.vla import VLABackbone, with_features
+from lerobot_index.policy.backbones.vla import (
+    VLABackbone,
+    expert_lora_targets,
+    prompt_tokenizer_step,
+    with_features,
+)
 
 DEFAULT_TOKENIZER = "google/paligemma-3b-pt-224"
 DEFAULT_IMAGE_SIZE = 224
@@ -82,9 +87,8 @@ def pi05_config(config, action_dim: int):
 
 class Pi05Backbone(VLABackbone):
     encoder_prefix = "paligemma_with_expert.paligemma."
-    default_lora_targets = (
-        r".*gemma_expert\..*\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
-        r"|(.*\.)?(action_in_proj|action_out_proj|time_mlp_in|time_mlp_out)"
+    default_lora_targets = expert_lora_targets(
+        "gemma_expert", ("action_in_proj", "action_out_proj", "time_mlp_in", "time_mlp_out")
     )
 
     def build_policy(self, config, action_dim: int):
@@ -100,11 +104,27 @@ class Pi05Backbone(VLABackbone):
         device = vlm.model.multi_modal_projector.linear.weight.device  # kept float32, like the vision tower
         projector = nn.Linear(TINY_SIGLIP["hidden_size"], TINY_GEMMA["width"], device=device)
         vlm.model.multi_modal_projector.linear = projector
-        vlm.model.language_model.embed_tokens = nn.Embedding(TINY_VOCAB, TINY_GEMMA["width"], device=device)
-        vlm.lm_head = nn.Linear(TINY_GEMMA["width"], TINY_VOCAB, bias=False, device=device)
+        # The smaller token tables keep the dtype of the ones they replace (bf16 under vla_dtype=bfloat16).
+        dtype = vlm.model.language_model.embed_tokens.weight.dtype
+        width = TINY_GEMMA["width"]
+        vlm.model.language_model.embed_tokens = nn.Embedding(TINY_VOCAB, width, device=device, dtype=dtype)
+        vlm.lm_head = nn.Linear(width, TINY_VOCAB, bias=False, device=device, dtype=dtype)
         expert = policy.model.paligemma_with_expert.gemma_expert
-        expert.lm_head = nn.Linear(TINY_GEMMA["width"], TINY_VOCAB, bias=False, device=device)
+        expert.lm_head = nn.Linear(width, TINY_VOCAB, bias=False, device=device, dtype=dtype)
         return policy
+
+    @classmethod
+    def language_steps(cls, config) -> list:
+        """The state into the prompt (π0.5's step), then the PaliGemma tokenizer."""
+        from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProcessorStep
+
+        return [
+            Pi05PrepareStateTokenizerProcessorStep(),
+            prompt_tokenizer_step(
+                config.tokenizer_name or DEFAULT_TOKENIZER,
+                config.tokenizer_max_length or DEFAULT_TOKENIZER_MAX_LENGTH,
+            ),
+        ]
 
     def hidden_size(self) -> int:
         return self.vla.paligemma_with_expert.paligemma.config.text_config.hidden_size
@@ -138,19 +158,3 @@ class Pi05Backbone(VLABackbone):
         # PI05Policy.from_pretrained's own remapping (openpi key fixes, then the `model.` prefix).
         fixed = self.lerobot_policy._fix_pytorch_state_dict_keys(state, self.lerobot_policy.config)
         return {k if k.startswith("model.") else f"model.{k}": v for k, v in fixed.items()}
-
-
-def language_steps(config) -> list:
-    """Preprocessor steps after the normaliser: the state into the prompt, then the PaliGemma tokenizer."""
-    from lerobot.policies.pi05.processor_pi05 import Pi05PrepareStateTokenizerProcessorStep
-    from lerobot.processor import TokenizerProcessorStep
-
-    return [
-        Pi05PrepareStateTokenizerProcessorStep(),
-        TokenizerProcessorStep(
-            tokenizer_name=config.tokenizer_name or DEFAULT_TOKENIZER,
-            max_length=config.tokenizer_max_length or DEFAULT_TOKENIZER_MAX_LENGTH,
-            padding_side="right",
-            padding="max_length",
-        ),
-    ]

@@ -1,7 +1,7 @@
 """`smolvla`: LeRobot's SmolVLA (a SmolVLM2 VLM interleaved with a smaller action expert) as InDex's
 backbone — the laptop-sized VLA. Stage 1 is SmolVLA's own flow expert predicting `[a_eef, s_γ]`; the state
 enters the prefix through SmolVLA's `state_proj` token, the instruction through the VLM's tokenizer
-(`language_steps`).
+(`SmolVLABackbone.language_steps`).
 
 The VLM's architecture and processor come from `vlm_model_name` (a Hub id or a local directory, see
 `miniature.save_smolvlm` for an offline one); its weights from `pretrained_backbone_path`
@@ -14,7 +14,12 @@ import torch
 from lerobot.policies.common.vla_utils import make_att_2d_masks
 from torch import Tensor
 
-from lerobot_index.policy.backbones.vla import VLABackbone, with_features
+from lerobot_index.policy.backbones.vla import (
+    VLABackbone,
+    expert_lora_targets,
+    prompt_tokenizer_step,
+    with_features,
+)
 
 DEFAULT_IMAGE_SIZE = 512
 DEFAULT_TOKENIZER_MAX_LENGTH = 48
@@ -45,9 +50,8 @@ def smolvla_config(config, action_dim: int):
 
 class SmolVLABackbone(VLABackbone):
     encoder_prefix = "vlm_with_expert.vlm."
-    default_lora_targets = (
-        r".*lm_expert\..*\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
-        r"|(.*\.)?(action_in_proj|action_out_proj|action_time_mlp_in|action_time_mlp_out)"
+    default_lora_targets = expert_lora_targets(
+        "lm_expert", ("action_in_proj", "action_out_proj", "action_time_mlp_in", "action_time_mlp_out")
     )
 
     def build_policy(self, config, action_dim: int):
@@ -57,6 +61,19 @@ class SmolVLABackbone(VLABackbone):
         if config.vla_dtype == "bfloat16":  # as SmolVLA loads its VLM; the expert stays float32
             policy.model.vlm_with_expert.vlm.to(torch.bfloat16)
         return policy
+
+    @classmethod
+    def language_steps(cls, config) -> list:
+        """SmolVLA's newline-terminated task, then its VLM's tokenizer."""
+        from lerobot.processor import NewLineTaskProcessorStep
+
+        return [
+            NewLineTaskProcessorStep(),
+            prompt_tokenizer_step(
+                config.tokenizer_name or config.vlm_model_name,
+                config.tokenizer_max_length or DEFAULT_TOKENIZER_MAX_LENGTH,
+            ),
+        ]
 
     def hidden_size(self) -> int:
         return self.vla.vlm_with_expert.config.text_config.hidden_size
@@ -80,18 +97,3 @@ class SmolVLABackbone(VLABackbone):
 
     def remap_state_dict(self, state: dict[str, Tensor]) -> dict[str, Tensor]:
         return state  # SmolVLA checkpoints are saved in SmolVLAPolicy's own keys
-
-
-def language_steps(config) -> list:
-    """Preprocessor steps after the normaliser: SmolVLA's newline-terminated task, then its tokenizer."""
-    from lerobot.processor import NewLineTaskProcessorStep, TokenizerProcessorStep
-
-    return [
-        NewLineTaskProcessorStep(),
-        TokenizerProcessorStep(
-            tokenizer_name=config.tokenizer_name or config.vlm_model_name,
-            max_length=config.tokenizer_max_length or DEFAULT_TOKENIZER_MAX_LENGTH,
-            padding_side="right",
-            padding="max_length",
-        ),
-    ]

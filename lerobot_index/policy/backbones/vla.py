@@ -72,6 +72,24 @@ def with_features(vla_config, config, action_dim: int):
     return vla_config
 
 
+def expert_lora_targets(expert: str, projections: tuple[str, ...]) -> str:
+    """PEFT regex (names inside `vla`) of an action expert's attention and MLP projections (the expert's
+    module name `expert`) and of the VLA's action / time projection layers."""
+    return (
+        rf".*{expert}\..*\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
+        rf"|(.*\.)?({'|'.join(projections)})"
+    )
+
+
+def prompt_tokenizer_step(tokenizer_name: str, max_length: int):
+    """LeRobot's tokenizer step as the VLAs use it: right-padded to `max_length`."""
+    from lerobot.processor import TokenizerProcessorStep
+
+    return TokenizerProcessorStep(
+        tokenizer_name=tokenizer_name, max_length=max_length, padding_side="right", padding="max_length"
+    )
+
+
 def pooled(hidden: Tensor, pad_masks: Tensor) -> Tensor:
     """Mean of the valid prefix positions' hidden states, in float32 (the decoders' dtype)."""
     weights = pad_masks.to(torch.float32)[..., None]
@@ -106,7 +124,6 @@ class VLABackbone(IndexBackbone):
         # holds them (from_pretrained fills them right after this constructor).
         if config.pretrained_backbone_path and not config.pretrained_path:
             self.load_pretrained(config.pretrained_backbone_path)
-        self.lora_rank = config.lora_rank
         if config.lora_rank > 0:
             self._inject_lora(config)
 
