@@ -56,7 +56,8 @@ class IndexConfig(PreTrainedConfig):
             "ACTION": NormalizationMode.MIN_MAX,
         }
     )
-    """Normalisation per feature type. Both stages work in the normalised action space."""
+    """Normalisation per feature type. Both stages work in the normalised action space. With
+    `backbone="pi05"` a MEAN_STD state becomes MIN_MAX (π0.5 bins the normalised state over [-1, 1])."""
 
     hand: str = "fdh6"
     """Hand model of the γ targets when the dataset has no `meta/index_intent.json` (its file wins)."""
