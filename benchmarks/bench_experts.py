@@ -1,26 +1,35 @@
 """Scripted expert success rates over 50 seeds and demonstrations per minute with 1 and 2 workers.
 
-Run: .venv/bin/python benchmarks/bench_experts.py   -> benchmarks/results/experts.json
+Run: .venv/bin/python benchmarks/bench_experts.py [--cases Lift/fdh6,Stack/fdh6] [--skip-workers]
+     -> benchmarks/results/experts.json (cases measured in this run replace their old entries)
+
+Success is robosuite's `_check_success` at the end of each episode, over seeds 0-49. Demos per minute are
+wall-clock rates of `collect` (env build included) writing successful demos, with 1 and 2 worker processes;
+the load average before each measurement is stored beside it (the machine has 2 cores).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import platform
 import tempfile
 import time
 from pathlib import Path
 
 from lerobot_index.experts.collect import collect
-from lerobot_index.experts.episodes import make_expert_env, run_expert_episode
+from lerobot_index.experts.episodes import EXPERTS, make_expert_env, run_expert_episode
 
 SEEDS = 50
+WORKER_DEMOS = 10
 OUT = Path(__file__).parent / "results" / "experts.json"
-CASES = [("Lift", "fdh6"), ("Lift", "inspire"), ("Stack", "fdh6")]
+CASES = [f"{task}/fdh6" for task in EXPERTS] + ["Lift/inspire"]
 
 
 def success_over_seeds(task: str, hand: str) -> dict:
     env = make_expert_env(task, hand)
+    load = os.getloadavg()[0]
     start = time.perf_counter()
     outcomes = [run_expert_episode(env, seed) for seed in range(SEEDS)]
     seconds = time.perf_counter() - start
@@ -32,28 +41,38 @@ def success_over_seeds(task: str, hand: str) -> dict:
         "success_rate": round(len(ok) / SEEDS, 3),
         "failed_seeds": [e.seed for e in outcomes if not e.success],
         "mean_length_steps": round(sum(len(e) for e in outcomes) / SEEDS, 1),
-        "demos_per_minute_1_worker": round(60 * len(ok) / seconds, 1),
+        "seconds_per_episode": round(seconds / SEEDS, 2),
+        "load_average_before": round(load, 2),
     }
 
 
-def demos_per_minute(task: str, hand: str, workers: int, demos: int = 10) -> float:
+def demos_per_minute(task: str, hand: str, workers: int) -> dict:
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        collect(task, hand, demos, Path(tmp) / "demo.hdf5", workers=workers, progress=False)
-        return round(60 * demos / (time.perf_counter() - start), 1)
+        collect(task, hand, WORKER_DEMOS, Path(tmp) / "demo.hdf5", workers=workers, progress=False)
+        rate = 60 * WORKER_DEMOS / (time.perf_counter() - start)
+    return {"demos_per_minute": round(rate, 1), "demos": WORKER_DEMOS, "load_average_before": round(load, 2)}
 
 
 def main() -> None:
-    results = {"machine": platform.processor() or platform.machine(), "control_freq": 30, "cases": {}}
-    for task, hand in CASES:
-        results["cases"][f"{task}/{hand}"] = success_over_seeds(task, hand)
-        print(task, hand, results["cases"][f"{task}/{hand}"], flush=True)
-    results["collect_lift_fdh6_30_demos_per_minute"] = {
-        w: demos_per_minute("Lift", "fdh6", w, 30) for w in (1, 2)
-    }
-    print(results["collect_lift_fdh6_30_demos_per_minute"])
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(results, indent=2) + "\n")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", default=",".join(CASES), help="comma-separated TASK/HAND")
+    parser.add_argument("--skip-workers", action="store_true", help="success rates only")
+    args = parser.parse_args()
+    results = json.loads(OUT.read_text()) if OUT.exists() else {}
+    results.update(machine=platform.processor() or platform.machine(), cpus=os.cpu_count(), control_freq=30)
+    results.pop("collect_lift_fdh6_30_demos_per_minute", None)  # superseded by the per-case rates
+    cases = results.setdefault("cases", {})
+    for case in args.cases.split(","):
+        task, hand = case.split("/")
+        entry = success_over_seeds(task, hand)
+        if not args.skip_workers:
+            entry["collect"] = {str(w): demos_per_minute(task, hand, w) for w in (1, 2)}
+        cases[case] = entry
+        print(case, entry, flush=True)
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        OUT.write_text(json.dumps(results, indent=2) + "\n")
 
 
 if __name__ == "__main__":  # spawn workers re-import this file

@@ -50,7 +50,7 @@ def make_expert_env(task: str, hand: str = "fdh6", control_freq: int = 30) -> Ro
 def run_expert_episode(env: RobosuiteDexEnv, seed: int, max_steps: int | None = None) -> EpisodeRecording:
     env.reset(seed=seed)
     sim = env.sim
-    params = PinchParams.sample(np.random.default_rng([STYLE_STREAM, seed]))
+    params = PinchParams.sample(np.random.default_rng([STYLE_STREAM, seed]), env.hand_name)
     expert = EXPERTS[env.task](sim, params)
     model_file = sim.env.sim.model.get_xml()
     limit = max_steps or round(env.task_spec.horizon * env.control_freq / 30)

@@ -22,6 +22,27 @@ from lerobot_index.experts.hand_profiles import PROFILES, closing, hand_pose
 from lerobot_index.experts.servo import PoseServo
 
 
+@dataclass(frozen=True)
+class HandGrasp:
+    """Ranges (sampled uniformly per episode) of what differs between hands in the top pinch."""
+
+    x: tuple[float, float]
+    """Grip site behind the object's centre along the approach (m, base frame)."""
+    z: tuple[float, float]
+    """Grip site above the object's centre (m)."""
+    fingers: tuple[float, float]
+    """Finger closure of the grasp pose (robosuite hand action)."""
+
+
+HAND_GRASPS = {
+    # 5-seed grids at 30 Hz: x -0.105..-0.115, z +0.055..+0.065 all succeed; x <= -0.125 tips the cube
+    "fdh6": HandGrasp(x=(-0.113, -0.107), z=(0.057, 0.063), fingers=(0.6, 0.75)),
+    # the Inspire's shorter fingers pinch lower and need less closure: 6-seed grids, z 0.04-0.045 and
+    # fingers 0.3-0.5 all 6/6 or 5/6, while the FDH-6 pose (z 0.06, fingers 0.7) held 1 of 12
+    "inspire": HandGrasp(x=(-0.106, -0.099), z=(0.040, 0.047), fingers=(0.3, 0.45)),
+}
+
+
 @dataclass
 class PinchParams:
     """One episode's style. Offsets are in the base frame, relative to the task object's reach point."""
@@ -42,7 +63,7 @@ class PinchParams:
     close_steps: int = 20
     profile: str = "linear"
     settle_steps: int = 8
-    """Steps holding the grasp before lifting."""
+    """Steps holding the grasp before lifting, counted once the fingers have stopped closing."""
     lift_height: float = 0.15
     hold_after_success: int = 6
     # Stack only
@@ -50,16 +71,17 @@ class PinchParams:
     """cubeA centre above cubeB centre when released (contact at 0.045: a slight press)."""
 
     @classmethod
-    def sample(cls, rng: np.random.Generator) -> PinchParams:
+    def sample(cls, rng: np.random.Generator, hand: str = "fdh6") -> PinchParams:
+        grasp = HAND_GRASPS[hand]
         return cls(
-            grasp_offset=(rng.uniform(-0.113, -0.107), rng.uniform(-0.003, 0.003), rng.uniform(0.057, 0.063)),
+            grasp_offset=(rng.uniform(*grasp.x), rng.uniform(-0.003, 0.003), rng.uniform(*grasp.z)),
             pre_height=rng.uniform(0.05, 0.07),
             approach_detour=(rng.uniform(-0.015, 0.005), rng.uniform(-0.015, 0.015)),
             max_step=rng.uniform(0.022, 0.035),
             tilt_deg=rng.uniform(-11.0, -6.0),
             pre_fingers=rng.uniform(-1.0, -0.8),
             pre_thumb=rng.uniform(0.9, 1.0),
-            grasp_fingers=rng.uniform(0.6, 0.75),
+            grasp_fingers=rng.uniform(*grasp.fingers),
             grasp_thumb=rng.uniform(0.95, 1.0),
             close_delay=int(rng.integers(0, 6)),
             close_steps=int(rng.integers(12, 30)),
@@ -110,6 +132,8 @@ class TopPinchExpert:
         self._dist: float | None = None
         """Position error of the last servo command (m); phases advance on it."""
         self.done = False
+        self._last_hand_q: np.ndarray | None = None
+        self.still_steps = 0
 
     # ---- geometry in the base frame -----------------------------------------------------------------
     def to_base(self, world: np.ndarray) -> np.ndarray:
@@ -136,9 +160,25 @@ class TopPinchExpert:
     def grasp_target(self) -> np.ndarray:
         return self.anchor + self.yaw @ np.asarray(self.p.grasp_offset)
 
+    def hand_shaped(self, pose: np.ndarray, tolerance: float = 0.3) -> bool:
+        """The hand's joints are within `tolerance` (rad) of `pose`.
+
+        Descending before the thumb has turned and bent under the palm drives its tip onto the object's top
+        (the descent then stalls, measured). The low-gain thumb bend settles ~0.23 rad short of its command
+        under gravity, hence the loose tolerance."""
+        error = self.sim.hand_qpos() - self.sim.hand.normalized_to_joints(pose)
+        return bool(np.abs(error).max() < tolerance)
+
+    def hand_speed(self) -> float:
+        """Fastest hand joint's motion since the previous control step (rad per step)."""
+        q = self.sim.hand_qpos()
+        previous, self._last_hand_q = self._last_hand_q, q
+        return float(np.abs(q - previous).max()) if previous is not None else np.inf
+
     # ---- phase machine ------------------------------------------------------------------------------
     def goto(self, phase: str) -> None:
         self.phase, self.t_phase = phase, 0
+        self.still_steps = 0
         self.servo.reset_integral()
 
     def plan(self) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +188,7 @@ class TopPinchExpert:
             self.anchor = self.object_base()  # follow the object until the descent; then never chase it
             g = self.grasp_target()
             target = g + np.array([*p.approach_detour, p.pre_height])
-            if dist is not None and dist < 0.02 and self.t_phase > 3:
+            if dist is not None and dist < 0.02 and self.t_phase > 3 and self.hand_shaped(self.pre_shape):
                 self.goto("descend")
             return target, self.pre_shape
         g = self.grasp_target()
@@ -162,7 +202,12 @@ class TopPinchExpert:
                 self.goto("settle")
             return g, closing(self.pre_shape, self.grasp_pose, progress, p.profile)
         if phase == "settle":
-            if self.t_phase >= p.settle_steps:
+            # Lifting while the fingers still close lets them push the object against the thumb and out of
+            # the hand (measured: 3 of 50 Lift seeds dropped the cube this way with a fixed settle time).
+            if self.hand_speed() > 0.01:
+                self.still_steps = 0
+            self.still_steps += 1
+            if self.still_steps >= p.settle_steps:
                 self.goto("lift")
             return g, self.grasp_pose
         return self.after_grasp(g)
@@ -262,11 +307,13 @@ class StackExpert(TopPinchExpert):
         if phase == "release":
             # open only part way: straight fingers would sweep forward and push cubeA off cubeB
             hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 12, "linear")
-            if self.t_phase >= 22:
+            # wait for the fingers to uncurl: still curled, any retreat drags cubeA along
+            if self.t_phase >= 12 and self.hand_shaped(self.release_pose, tolerance=0.35):
                 self.goto("retreat")
             return above_b + np.array([0.0, 0.0, p.place_height]), hand
-        # retreat: straight up first, clear of cubeA, then back and up
-        back = np.array([0.0, 0.0, 0.06]) if self.t_phase < 20 else np.array([-0.06, 0.0, 0.12])
+        # retreat: back first, pulling the under-palm thumb off cubeA's near face, then back and up. Straight
+        # up lifted cubeA's far edge with the fingertips and tipped it off (measured: 10/20 seeds vs 6/20).
+        back = np.array([-0.05, 0.0, 0.015]) if self.t_phase < 15 else np.array([-0.07, 0.0, 0.12])
         if self.t_phase >= 40:
             self.done = True
         return self.retreat_from + back, self.release_pose

@@ -13,6 +13,7 @@ import pytest
 from lerobot_index.experts.collect import collect
 from lerobot_index.experts.demo_hdf5 import COMPLETE_MARK
 from lerobot_index.experts.replay import env_from_file, replay_actions
+from tests.experts.test_expert_replays import MAX_QPOS_DRIFT
 
 CLI = Path(sys.executable).with_name("lerobot-index")
 
@@ -53,7 +54,7 @@ def test_replaying_the_recorded_actions_reproduces_states_and_success(lift_file)
             assert errors[0] == 0.0  # the first state is set exactly
             assert success
             # open-loop action replay drifts (MuJoCo's solver warm start is not in the flattened state)
-            assert np.median(errors) < 1.0
+            assert errors.max() < MAX_QPOS_DRIFT
         env.close()
 
 
