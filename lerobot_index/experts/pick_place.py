@@ -1,0 +1,210 @@
+"""Scripted PickPlaceCan expert (GR-1 + dexterous hand): the can from bin1 into its bin2 quadrant.
+
+Phases: pre (above the can, hand pre-shaped) -> descend -> close -> settle -> lift (above the bin walls) ->
+move (over the can's bin2 compartment, turning the wrist on the way) -> lower -> release -> retreat.
+The grasp is the Lift/Stack top pinch (`TopPinchExpert`: palm down, fingers forward, thumb under the palm)
+with the fingers pitched down; every episode samples its own style (`PickPlaceParams.sample`).
+
+Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso yaw 0.6 / pitch 0.85 as for Lift):
+- Scene, base frame (`robot0_base` at world (-0.30, -0.10, 0.95) for the bins arena): the can (radius
+  0.025, top 0.04 above and bottom 0.06 below its centre) rests with its centre at z -0.09 in bin1,
+  x 0.28..0.52, y -0.32..0.02. Its target is the +x/+y compartment of bin2: walls at x 0.40 / 0.60 and
+  y 0.38 / 0.63; all walls top out at z -0.05. Success = the can's centre inside that quadrant, below
+  z -0.05, the grip site > 4.2 cm from it.
+- Reach (servo tests): palm down with the fingers level, the near row of bin1 (x 0.28) is out of reach (3-12
+  cm short, 8-22 degrees of orientation error, wrist at its limits); pitching the fingers down by 20-40
+  degrees about the base y axis brings every can position within 1 cm. bin2's compartment is out of reach
+  for the grip site itself (the right shoulder roll sits at its limit toward the midline), but the can hangs
+  ~11 cm ahead of the grip site along the fingers: turning the wrist 45-90 degrees toward +y carries the
+  can's centre to (0.47..0.50, 0.44..0.48), within 1 cm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from lerobot_index.envs.dex_sim import PALM_DOWN, DexSim
+from lerobot_index.experts.hand_profiles import PROFILES, closing, hand_pose
+from lerobot_index.experts.pinch import PinchParams, TopPinchExpert
+
+WALL_TOP_Z = -0.05
+"""Top of both bins' walls and dividers in the base frame (m)."""
+MAX_CARRY_X = 0.45
+"""Farthest the can's centre is carried (base x, m); bin1's far wall stands at x 0.59."""
+CAN_BOTTOM = 0.06
+"""Can centre above its bottom (m)."""
+
+
+def rot(axis: str, degrees: float) -> np.ndarray:
+    return Rotation.from_euler(axis, degrees, degrees=True).as_matrix()
+
+
+@dataclass
+class PickPlaceParams(PinchParams):
+    """PinchParams plus the carry and the place. Positions in the base frame."""
+
+    grasp_offset: tuple[float, float, float] = (-0.12, 0.0, 0.04)
+    squeeze: float = 0.15
+    """Hand joints held this far (rad) past where the can stopped them, from the lift on."""
+    hand_pitch_deg: float = 25.0
+    """Fingers pitched down about the base y axis: what makes bin1's near row reachable."""
+    travel_gain: float = 2.5
+    """Servo gain while carrying and retreating."""
+    carry_speed: float = 0.01
+    """Speed of the carry's set-point (m per control step)."""
+    carry_clearance: float = 0.105
+    """Can bottom above the wall tops while carried (m)."""
+    place_xy: tuple[float, float] = (0.485, 0.485)
+    """Where the can's centre is put down in bin2's compartment (base x, y)."""
+    place_yaw_deg: float = 65.0
+    """Wrist turn toward +y at the place (about the base z axis)."""
+    place_pitch_deg: float = 0.0
+    """Finger pitch at the place: pitched fingers cannot reach down into bin2's compartment."""
+    drop_height: float = 0.06
+    """Can centre above its resting height when released (m): the compartment's walls keep it in."""
+    release_fingers: float = -0.8
+    release_steps: int = 12
+    retreat_height: float = 0.1
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator) -> PickPlaceParams:
+        return cls(
+            grasp_offset=(rng.uniform(-0.123, -0.117), rng.uniform(-0.003, 0.003), rng.uniform(0.037, 0.043)),
+            squeeze=rng.uniform(0.12, 0.18),
+            pre_height=rng.uniform(0.05, 0.07),
+            approach_detour=(rng.uniform(-0.015, 0.005), rng.uniform(-0.015, 0.015)),
+            max_step=rng.uniform(0.022, 0.035),
+            tilt_deg=rng.uniform(-11.0, -6.0),
+            pre_fingers=rng.uniform(-1.0, -0.8),
+            pre_thumb=rng.uniform(0.9, 1.0),
+            grasp_fingers=rng.uniform(0.6, 0.75),
+            grasp_thumb=rng.uniform(0.95, 1.0),
+            close_delay=int(rng.integers(0, 6)),
+            close_steps=int(rng.integers(12, 30)),
+            profile=str(rng.choice(sorted(PROFILES))),
+            settle_steps=int(rng.integers(6, 12)),
+            hand_pitch_deg=rng.uniform(20.0, 30.0),
+            travel_gain=rng.uniform(2.0, 3.0),
+            carry_speed=rng.uniform(0.008, 0.012),
+            carry_clearance=rng.uniform(0.09, 0.12),
+            place_xy=(rng.uniform(0.47, 0.50), rng.uniform(0.47, 0.50)),
+            place_yaw_deg=rng.uniform(55.0, 75.0),
+            place_pitch_deg=rng.uniform(-5.0, 5.0),
+            drop_height=rng.uniform(0.05, 0.07),
+            release_fingers=rng.uniform(-0.9, -0.6),
+            release_steps=int(rng.integers(8, 16)),
+            retreat_height=rng.uniform(0.08, 0.12),
+        )
+
+
+class PickPlaceCanExpert(TopPinchExpert):
+    """Top-pinch the can in bin1, carry it over the walls, set it down in its bin2 compartment, let go."""
+
+    params_type = PickPlaceParams
+    align_yaw = False  # a can looks the same at every yaw
+    phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
+    ends_on_timeout = True
+    phase_caps: ClassVar[dict[str, int]] = {
+        **TopPinchExpert.phase_caps,
+        "lift": 60,
+        "move": 200,
+        "lower": 45,
+        "descend": 30,
+        "release": 40,
+        "retreat": 60,
+    }
+
+    def __init__(self, sim: DexSim, params: PickPlaceParams):
+        super().__init__(sim, params)
+        self.rest_z = self.object_base()[2]
+
+    # ---- orientation: fingers pitched down for the pick, wrist turned toward +y for the place --------------
+    def align_to_object(self) -> None:
+        self.yaw = rot("y", self.p.hand_pitch_deg)  # the grasp frame; `grasp_target` turns the offset with it
+        self.pick_rot = self.yaw @ self.tilt @ PALM_DOWN
+        turn = rot("z", self.p.place_yaw_deg) @ rot("y", self.p.place_pitch_deg)
+        self.place_rot = turn @ self.tilt @ PALM_DOWN
+        self.turn = Slerp([0.0, 1.0], Rotation.from_matrix([self.pick_rot, self.place_rot]))
+        self.target_rot = self.pick_rot
+
+    def goto(self, phase: str) -> None:
+        super().goto(phase)
+        # Free-space travel gets a stiffer, faster servo: OSC realises only part of each delta, so at kp 1
+        # the hand trails its set-point by ~6x the step and the 400-step horizon ran out (measured).
+        fast = phase in ("move", "retreat")
+        self.servo.kp = self.p.travel_gain if fast else 1.0
+        self.servo.max_step = 0.05 if fast else self.p.max_step
+        # and integrates from farther out, or the carried can sags ~3 cm below the path (under the wall tops)
+        self.servo.integral_zone = 0.08 if fast else 0.03
+        if phase == "lift":
+            # Hold the fingers where the can stopped them, plus a squeeze: left driving toward the grasp pose,
+            # the low-gain fingers keep curling and roll the round can out of the pinch (measured: 3 of 4
+            # seeds lost it within 3 s of a swaying hold; with the hold 4 of 4 kept it)
+            q = self.sim.hand_qpos() + self.p.squeeze
+            self.hold_pose = np.clip(self.sim.hand.joints_to_normalized(q), -1.0, 1.0)
+        if phase == "move":  # the can's actual place in the hand (hand frame), not the nominal one
+            pos, r = self.sim.eef_pose_base()
+            self.can_in_hand = r.T @ (self.object_base() - pos)
+            self.move_from = pos
+            self.carrot = pos.copy()
+        elif phase == "retreat":
+            self.retreat_from = self.sim.eef_pose_base()[0]
+
+    def grip_for(self, can: np.ndarray, hand_rot: np.ndarray) -> np.ndarray:
+        """Grip-site target that puts the held can's centre at `can` with the hand at `hand_rot`."""
+        return can - hand_rot @ self.can_in_hand
+
+    @property
+    def carry_z(self) -> float:
+        return WALL_TOP_Z + CAN_BOTTOM + self.p.carry_clearance
+
+    def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, phase = self.p, self.phase
+        if phase == "lift":
+            if self.lost_grasp():
+                return self.regrasp()
+            # up until the can's bottom clears the walls, pulled in from bin1's far wall: the carried can
+            # tilts and swings out along the fingers as the wrist turns (measured: it caught the far wall)
+            pull_in = min(0.0, MAX_CARRY_X - self.anchor[0])
+            target = g + np.array([pull_in, 0.0, self.carry_z - self.anchor[2]])
+            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+                self.goto("move")
+            return target, self.hold_pose
+        above = np.array([*p.place_xy, self.carry_z])
+        if phase == "move":
+            # A set-point gliding along the straight path at the carry speed and waiting for the hand when it
+            # lags (a far target makes OSC lag and sag: measured 5 cm down, the can hit bin1's wall); the
+            # wrist turns on the way, finishing a little before the end of the path.
+            goal = self.grip_for(above, self.place_rot)
+            left = goal - self.carrot
+            lagging = self._dist is None or self._dist > 0.04
+            speed = p.carry_speed * (0.25 if lagging else 1.0)
+            self.carrot = self.carrot + left * min(1.0, speed / (np.linalg.norm(left) + 1e-9))
+            total = np.linalg.norm(goal - self.move_from) + 1e-6
+            frac = np.clip((1.0 - np.linalg.norm(goal - self.carrot) / total) / 0.8, 0.0, 1.0)
+            self.target_rot = self.turn(frac).as_matrix()
+            if np.allclose(self.carrot, goal) and self._dist is not None and self._dist < 0.015:
+                self.goto("lower")
+            return self.carrot, self.hold_pose
+        self.target_rot = self.place_rot
+        release_at = np.array([*p.place_xy, self.rest_z + p.drop_height])
+        down = self.grip_for(release_at, self.place_rot)
+        if phase == "lower":
+            if self._dist is not None and self._dist < 0.015 and self.t_phase > 3:
+                self.goto("release")
+            return down, self.hold_pose
+        release = hand_pose(p.release_fingers, p.grasp_thumb)
+        if phase == "release":
+            hand = closing(self.hold_pose, release, self.t_phase / p.release_steps, "linear")
+            if self.t_phase >= p.release_steps + 8:
+                self.goto("retreat")
+            return down, hand
+        # retreat: straight up, clear of the can and the walls
+        target = self.retreat_from + np.array([0.0, 0.0, p.retreat_height])
+        if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+            self.done = self.done or self.t_phase > 10
+        return target, release
