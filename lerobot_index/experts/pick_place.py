@@ -3,20 +3,42 @@
 Phases: pre (above the can, hand pre-shaped) -> descend -> close -> settle -> lift (above the bin walls) ->
 move (over the can's bin2 compartment, turning the wrist on the way) -> lower -> release -> retreat.
 The grasp is the Lift/Stack top pinch (`TopPinchExpert`: palm down, fingers forward, thumb under the palm)
-with the fingers pitched down; every episode samples its own style (`PickPlaceParams.sample`).
+with the fingers pitched down; every episode samples its own style (`PickPlaceParams.sample`): approach
+offsets and speed, tilt, pitch, pre-shape, grasp pose, closing delay/duration/profile, squeeze, carry
+speed and height, place point, wrist turn, release.
 
-Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso yaw 0.6 / pitch 0.85 as for Lift):
+Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso yaw 0.6 / pitch 0.85 as for Lift; throwaway
+servo and episode scripts, not kept):
 - Scene, base frame (`robot0_base` at world (-0.30, -0.10, 0.95) for the bins arena): the can (radius
-  0.025, top 0.04 above and bottom 0.06 below its centre) rests with its centre at z -0.09 in bin1,
-  x 0.28..0.52, y -0.32..0.02. Its target is the +x/+y compartment of bin2: walls at x 0.40 / 0.60 and
-  y 0.38 / 0.63; all walls top out at z -0.05. Success = the can's centre inside that quadrant, below
-  z -0.05, the grip site > 4.2 cm from it.
+  0.025, top 0.04 above and bottom 0.06 below its centre, ~0.02 kg) rests with its centre at z -0.09 in
+  bin1, x 0.28..0.52, y -0.32..0.02. Its target is the +x/+y compartment of bin2: walls at x 0.40 / 0.60
+  and y 0.38 / 0.63; all walls top out at z -0.05. Success = the can's centre inside that quadrant, below
+  z -0.05, the grip site > 4.2 cm from it. Between the bins stand bin1's +y wall (y 0.10) and bin2's -y
+  wall (y 0.13); bin1's far wall is at x 0.59.
 - Reach (servo tests): palm down with the fingers level, the near row of bin1 (x 0.28) is out of reach (3-12
   cm short, 8-22 degrees of orientation error, wrist at its limits); pitching the fingers down by 20-40
   degrees about the base y axis brings every can position within 1 cm. bin2's compartment is out of reach
   for the grip site itself (the right shoulder roll sits at its limit toward the midline), but the can hangs
-  ~11 cm ahead of the grip site along the fingers: turning the wrist 45-90 degrees toward +y carries the
-  can's centre to (0.47..0.50, 0.44..0.48), within 1 cm.
+  ~12 cm ahead of the grip site along the fingers: turning the wrist 45-90 degrees toward +y (fingers
+  level) carries the can's centre to (0.47..0.50, 0.44..0.48), within 1 cm. With the fingers pitched down,
+  the low place (can 1.5 cm above the floor) was 4-16 cm out of reach, so the can is dropped from ~6 cm:
+  the compartment's walls keep it in.
+- Grasp: the cube's pinch (grip 8 cm above the can's centre) holds the can by its top rim (thumb above the
+  rim) and lets it slide out within ~3 s; 4 cm above the centre, 12 cm behind, the pinch closes across the
+  can's upper half, the can tilting 20-40 degrees in the hand. Driving the fingers on toward the grasp pose
+  keeps them curling and rolls the can out (3 of 4 seeds lost it in a 3 s swaying hold); holding them at
+  where the can stopped them plus ~0.15 rad kept it (4 of 4). The descent rarely reaches its grasp point
+  within 1 cm (fingertips on the can), so it closes at the 30-step cap.
+- Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm,
+  the tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the
+  hand lags), a stiffer servo integrating from 8 cm out, can bottom 9-12 cm above the walls and the can
+  pulled in to x <= 0.45 before the carry fix most of that.
+
+Measured (seeds 0-49, `run_expert_episode` logic): 21/50 succeed; mean episode 371 steps (of the 400-step
+horizon), ~14 s per episode on a shared 2-core CPU. Remaining failures: 20 drop the can in bin1 or before
+the walls (the tilted can slips out or catches a wall during the carry), 5 drop it in bin2 short of the
+compartment, 3 still carry it over the compartment when the horizon ends, 1 other. The slow approach and
+descent (40-90 steps each) are what leave the carry short of time.
 """
 
 from __future__ import annotations
