@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_index.envs.gym_env import RobosuiteDexEnv
-from lerobot_index.experts.pinch import PinchParams, StackExpert, TopPinchExpert
+from lerobot_index.experts.pick_place import PickPlaceCanExpert
+from lerobot_index.experts.pinch import StackExpert, TopPinchExpert
 
-EXPERTS = {"Lift": TopPinchExpert, "Stack": StackExpert}
+EXPERTS = {"Lift": TopPinchExpert, "Stack": StackExpert, "PickPlaceCan": PickPlaceCanExpert}
 STYLE_STREAM = 0x1DE  # style randomness is a separate stream from robosuite's placement randomness
 
 
@@ -50,8 +51,10 @@ def make_expert_env(task: str, hand: str = "fdh6", control_freq: int = 30) -> Ro
 def run_expert_episode(env: RobosuiteDexEnv, seed: int, max_steps: int | None = None) -> EpisodeRecording:
     env.reset(seed=seed)
     sim = env.sim
-    params = PinchParams.sample(np.random.default_rng([STYLE_STREAM, seed]), env.hand_name)
-    expert = EXPERTS[env.task](sim, params)
+    expert_class = EXPERTS[env.task]
+    # each expert samples its own style type (TopPinchExpert.params_class and its subclasses' extensions)
+    params = expert_class.params_class.sample(np.random.default_rng([STYLE_STREAM, seed]), env.hand_name)
+    expert = expert_class(sim, params)
     model_file = sim.env.sim.model.get_xml()
     limit = max_steps or round(env.task_spec.horizon * env.control_freq / 30)
     states, actions = [], []

@@ -98,6 +98,8 @@ class PinchParams:
 class TopPinchExpert:
     """Lift: pre -> descend -> close -> lift. Subclasses append phases after the lift."""
 
+    params_class: ClassVar[type[PinchParams]] = PinchParams
+    """The style type `run_expert_episode` samples for this expert."""
     align_yaw = True
     """Turn the wrist with the object's yaw (cubes); False for round objects."""
     max_wrist_turn = np.radians(20.0)
