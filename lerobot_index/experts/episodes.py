@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_index.envs.gym_env import RobosuiteDexEnv
+from lerobot_index.experts.nut_assembly import NutAssemblyExpert
 from lerobot_index.experts.pinch import PinchParams, StackExpert, TopPinchExpert
 
-EXPERTS = {"Lift": TopPinchExpert, "Stack": StackExpert}
+EXPERTS = {"Lift": TopPinchExpert, "Stack": StackExpert, "NutAssemblyRound": NutAssemblyExpert}
 STYLE_STREAM = 0x1DE  # style randomness is a separate stream from robosuite's placement randomness
 
 
@@ -50,8 +51,11 @@ def make_expert_env(task: str, hand: str = "fdh6", control_freq: int = 30) -> Ro
 def run_expert_episode(env: RobosuiteDexEnv, seed: int, max_steps: int | None = None) -> EpisodeRecording:
     env.reset(seed=seed)
     sim = env.sim
-    params = PinchParams.sample(np.random.default_rng([STYLE_STREAM, seed]))
-    expert = EXPERTS[env.task](sim, params)
+    expert_class = EXPERTS[env.task]
+    # an expert may sample its own style (its params_class); Lift and Stack sample PinchParams
+    params_class = getattr(expert_class, "params_class", PinchParams)
+    params = params_class.sample(np.random.default_rng([STYLE_STREAM, seed]))
+    expert = expert_class(sim, params)
     model_file = sim.env.sim.model.get_xml()
     limit = max_steps or round(env.task_spec.horizon * env.control_freq / 30)
     states, actions = [], []

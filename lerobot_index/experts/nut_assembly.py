@@ -1,0 +1,256 @@
+"""Scripted NutAssemblyRound expert (GR-1 + dexterous hand): pinch the round nut's handle, put it on the peg.
+
+Measured facts it relies on (robosuite 1.5.2, torso yaw 0.6 / pitch 0.85, base frame `robot0_base`):
+- The round nut lies on the table with its centre at z -0.12 (table top -0.13), x 0.435-0.44, y -0.225..-0.11,
+  any yaw. Its handle is a 5 x 3.2 x 2 cm bar whose centre (the handle site) sits 6 cm from the nut centre
+  along the nut's x axis; the ring (inner radius 3.1 cm, outer 5.4 cm) leaves 3 cm of free handle.
+- The round peg (radius 2 cm) stands at (0.78, -0.10), its top at z 0.0; 1.1 cm radial clearance in the hole.
+  Success (robosuite's `on_peg`): nut centre within 3 cm of the peg axis in x and y, below z -0.08, and the
+  grip site more than 4.2 cm from the nut centre.
+- Palm-down orientations turned about the vertical by psi are reached at the nut within 1-2 degrees for
+  |psi| <= 40 degrees, within 5-7 degrees at 60, and not at 90 (the arm runs out of wrist and shoulder).
+  Near the peg the grip site reaches x 0.72 (any psi in +-40 degrees) but not 0.78: the grip site must stay
+  on the robot's side of the peg, so the handle has to point back toward the robot when the nut is placed.
+- The pinch closes along the hand's forward axis (thumb under the palm, fingers curling back), so the
+  handle is taken across its 3.2 cm width: the wrist turns so the handle lies along the hand's lateral axis,
+  the four fingers spread along the handle (they resist the nut's weight twisting it about the pinch axis).
+  Handles within +-30 degrees of the base x axis need more turn than the wrist has: they are pinched
+  obliquely, at the wrist limit.
+- Holding the nut rigidly, turning the wrist by delta turns the nut about the grip site by delta: during the
+  transport the wrist turns (within its limits) to swing the nut's centre as far forward of the hand as it
+  goes, which keeps the grip site within reach when the nut centre is over the peg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.envs.dex_sim import PALM_DOWN
+from lerobot_index.experts.hand_profiles import closing, hand_pose
+from lerobot_index.experts.pinch import PinchParams, TopPinchExpert
+
+PEG_TOP_Z = 0.0
+"""The round peg's top in the base frame (world 0.95, the base at 0.95)."""
+
+
+@dataclass
+class NutParams(PinchParams):
+    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.068)
+    move_step: float = 0.025
+    """Speed cap (m per step) of the carry's servo command (OSC realises about a quarter of it per step)."""
+    along_handle: float = 0.012
+    """Pinch point beyond the handle site, outward along the handle (m): the fingers clear the ring."""
+    carry_clearance: float = 0.05
+    """Nut centre above the peg top while it is carried over the peg (m)."""
+    outer_fingers: float | None = None
+    """Grasp command of the ring and little fingers, which close beyond the handle's tip (None: as the
+    others): fully curled they creep under the handle and lever it out of the pinch."""
+    lower_step: float = 0.012
+    """Speed cap (m per step) while the nut slides down the peg."""
+    release_depth: float = 0.02
+    """Nut centre below the peg top when the hand opens (m): the ring is around the peg and slides down it
+    on its own. Held on, a nut hanging tilted from its handle wedges on the peg half way down."""
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator) -> NutParams:
+        base = PinchParams.sample(rng)
+        return cls(
+            **{
+                **base.to_dict(),
+                "grasp_offset": (
+                    rng.uniform(-0.113, -0.107),
+                    rng.uniform(-0.003, 0.003),
+                    rng.uniform(0.065, 0.071),
+                ),
+                "lift_height": rng.uniform(0.17, 0.2),
+            },
+            move_step=rng.uniform(0.02, 0.03),
+            along_handle=rng.uniform(0.008, 0.016),
+            carry_clearance=rng.uniform(0.04, 0.06),
+            lower_step=rng.uniform(0.008, 0.014),
+            release_depth=rng.uniform(0.015, 0.03),
+        )
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+class NutAssemblyExpert(TopPinchExpert):
+    """Pinch the handle, lift, carry the nut's hole over the round peg, lower it down the peg, release, retreat."""
+
+    params_class = NutParams
+    max_wrist_turn = np.radians(70.0)
+    """Turn toward the right (fingers toward -y); with waist yaw 0.3 it is reached within 3 degrees at 75."""
+    max_wrist_turn_left = np.radians(35.0)
+    """Turn toward the midline: the right shoulder roll is at its limit there, 35 degrees is about all."""
+    wrist_rate = np.radians(2.0)
+    """Wrist turn per step while the nut is carried."""
+
+    phase_order = (
+        *TopPinchExpert.phase_order,
+        "move",
+        "align",
+        "lower",
+        "release",
+        "retreat",
+    )
+    ends_on_timeout = True
+    phase_caps: ClassVar[dict[str, int]] = {
+        **TopPinchExpert.phase_caps,
+        "pre": 70,
+        "descend": 30,
+        "lift": 60,
+        "move": 120,
+        "align": 40,
+        "lower": 80,
+        "release": 30,
+        "retreat": 60,
+    }
+
+    table_nut_z = -0.12
+    """Nut centre resting on the table (base frame), also around the peg."""
+
+    # ---- geometry -----------------------------------------------------------------------------------------
+    def nut_centre(self) -> np.ndarray:
+        return self.to_base(self.sim.env.sim.data.xpos[self.sim.object_body_id])
+
+    def peg(self) -> np.ndarray:
+        env = self.sim.env
+        return self.to_base(env.sim.data.xpos[env.peg2_body_id])
+
+    def handle_dir(self) -> np.ndarray:
+        d = self.object_base() - self.nut_centre()
+        d[2] = 0.0
+        return d / max(np.linalg.norm(d), 1e-9)
+
+    def object_yaw(self) -> float:
+        """The wrist turn that lays the handle along the hand's lateral axis (pinch across its width).
+
+        Two turns 180 degrees apart do it; of those (and their clipped versions) the one nearest the ideal
+        turn within the wrist's asymmetric limits is taken, so a handle pointing at the robot is pinched with
+        the wrist turned right, where it has more room."""
+        phi = np.arctan2(*self.handle_dir()[1::-1])
+        best, best_err = 0.0, np.inf
+        for ideal in (_wrap(phi - np.pi / 2), _wrap(phi + np.pi / 2)):
+            yaw = float(np.clip(ideal, -self.max_wrist_turn_left, self.max_wrist_turn))
+            if abs(ideal - yaw) < best_err:
+                best, best_err = yaw, abs(ideal - yaw)
+        return best
+
+    def align_to_object(self) -> None:
+        self.grasp_yaw = self.object_yaw()
+        self.set_wrist(self.grasp_yaw)
+
+    def grasp_target(self) -> np.ndarray:
+        along = self.p.along_handle * self.handle_dir()
+        return self.anchor + along + self.yaw @ np.asarray(self.p.grasp_offset)
+
+    def set_wrist(self, yaw: float) -> None:
+        self.yaw = Rotation.from_euler("z", yaw).as_matrix()
+        self.target_rot = self.yaw @ self.tilt @ PALM_DOWN
+
+    def turn_wrist_towards(self, yaw: float) -> None:
+        """Turn the wrist target toward `yaw` by at most `wrist_rate` per step: a snap turn shakes the nut out."""
+        self.wrist_yaw += float(np.clip(yaw - self.wrist_yaw, -self.wrist_rate, self.wrist_rate))
+        self.set_wrist(self.wrist_yaw)
+
+    def __init__(self, sim, params: NutParams):
+        super().__init__(sim, params)
+        if params.outer_fingers is not None:
+            self.grasp_pose = self.grasp_pose.copy()
+            self.grasp_pose[:2] = params.outer_fingers  # pinky, ring
+            self.pre_shape = self.pre_shape.copy()
+            self.pre_shape[:2] = np.minimum(self.pre_shape[:2], params.outer_fingers)
+
+    # ---- phases after the grasp -------------------------------------------------------------------------
+    def goto(self, phase: str) -> None:
+        super().goto(phase)
+        if phase == "move":
+            self.wrist_yaw = self.grasp_yaw
+            self.in_hand = self.measured_in_hand()
+            self.servo.max_step = self.p.move_step
+            self.carried_from = self.nut_centre()[2]
+        elif phase == "lower":
+            self.servo.max_step = self.p.lower_step
+            self.nut_z_log = []
+        elif phase == "release":
+            self.release_at = self.sim.eef_pose_base()[0]
+        elif phase == "retreat":
+            self.retreat_from = self.sim.eef_pose_base()[0]
+            self.servo.max_step = self.p.max_step
+
+    def dropped(self) -> bool:
+        """The nut fell out of the hand on the way: it lies far below the hand (the hand opens and retries)."""
+        gap = self.sim.eef_pose_base()[0][2] - self.nut_centre()[2]
+        return gap > 0.15 and self.retries < self.max_retries
+
+    @property
+    def release_pose(self) -> np.ndarray:
+        return hand_pose(-0.8, self.p.grasp_thumb)
+
+    def measured_in_hand(self) -> np.ndarray:
+        """Grip site minus nut centre, in the frame of the wrist's turn (it turns with the wrist)."""
+        return self.yaw.T @ (self.sim.eef_pose_base()[0] - self.nut_centre())
+
+    def over_peg(self, height: float, track: float = 0.0) -> np.ndarray:
+        """Grip-site target that puts the nut centre over the peg axis at `height`.
+
+        The in-hand offset is the one measured after the lift, turned with the wrist. While the hand moves
+        fast it is not re-measured: a nut swinging back in the hand would push the target forward, and the
+        hand after it (a feedback loop that flings the nut). Near the peg (`track` > 0) it follows the
+        measured offset through a low-pass filter, which corrects slips without that loop."""
+        if track > 0.0:
+            self.in_hand += track * (self.measured_in_hand() - self.in_hand)
+        rel = self.yaw @ self.in_hand
+        peg = self.peg()
+        return np.array([peg[0] + rel[0], peg[1] + rel[1], height + rel[2]])
+
+    def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, phase = self.p, self.phase
+        if phase == "lift" and self.lost_grasp():
+            return self.regrasp()
+        if phase == "lift":
+            target = g + np.array([0.0, 0.0, p.lift_height])
+            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+                self.goto("move")
+            return target, self.grasp_pose
+        if phase in ("move", "align", "lower") and self.dropped():
+            self.servo.max_step = p.max_step
+            self.set_wrist(0.0)
+            return self.regrasp()
+        carry = PEG_TOP_Z + p.carry_clearance
+        if phase in ("move", "align"):
+            # the wrist straightens on the way: held straight, the nut's centre sits 11 cm in front of the
+            # grip site whichever side the handle was taken from, so the grip site stays within reach
+            self.turn_wrist_towards(0.0)
+            nut, peg = self.nut_centre(), self.peg()
+            off = float(np.linalg.norm(nut[:2] - peg[:2]))
+            if phase == "move" and self._dist < 0.015 and self.t_phase > 3 and self.wrist_yaw == 0.0:
+                self.goto("align")
+            elif phase == "align" and off < 0.006 and self.t_phase > 3:
+                self.goto("lower")
+            return self.over_peg(carry, track=0.1 if phase == "align" else 0.0), self.grasp_pose
+        if phase == "lower":
+            target = self.over_peg(self.table_nut_z + 0.01, track=0.1)
+            nut_z = self.nut_centre()[2]
+            self.nut_z_log.append(nut_z)
+            stalled = self.t_phase > 20 and self.nut_z_log[-15] - nut_z < 0.003
+            if (nut_z < PEG_TOP_Z - p.release_depth or stalled) and self.t_phase > 3:
+                self.goto("release")
+            return target, self.grasp_pose
+        if phase == "release":
+            hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 10, "linear")
+            if self.t_phase >= 15:
+                self.goto("retreat")
+            return self.release_at, hand
+        # retreat: back toward the robot and up, off the handle
+        back = np.array([-0.03, 0.0, 0.03]) if self.t_phase < 15 else np.array([-0.08, 0.0, 0.12])
+        if self.first_success is not None and self.steps - self.first_success >= p.hold_after_success:
+            if self.t_phase >= 10:
+                self.done = True
+        return self.retreat_from + back, self.release_pose
