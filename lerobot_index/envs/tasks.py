@@ -38,8 +38,8 @@ TASKS: dict[str, TaskSpec] = {
         TaskSpec("Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300),
         TaskSpec("PickPlaceCan", "pick up the can and place it in its bin", "Can", None, horizon=400),
         # The nut and the round peg both lie right of the midline: less waist yaw turns the right shoulder
-        # toward them (measured: the handle pinch with the wrist turned reaches y -0.27 within 4 mm at yaw 0.3,
-        # 3.5 cm short at 0.6).
+        # toward them (measured: the handle pinch with the wrist turned reaches y -0.27 within 4 mm at yaw
+        # 0.3, 3.5 cm short at 0.6).
         TaskSpec(
             "NutAssemblyRound",
             "put the round nut on the round peg",

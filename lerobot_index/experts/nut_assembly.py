@@ -81,7 +81,7 @@ def _wrap(angle: float) -> float:
 
 
 class NutAssemblyExpert(TopPinchExpert):
-    """Pinch the handle, lift, carry the nut's hole over the round peg, lower it down the peg, release, retreat."""
+    """Pinch the handle, lift, carry the nut's hole over the round peg, lower, release, retreat."""
 
     params_class = NutParams
     max_wrist_turn = np.radians(70.0)
@@ -155,7 +155,7 @@ class NutAssemblyExpert(TopPinchExpert):
         self.target_rot = self.yaw @ self.tilt @ PALM_DOWN
 
     def turn_wrist_towards(self, yaw: float) -> None:
-        """Turn the wrist target toward `yaw` by at most `wrist_rate` per step: a snap turn shakes the nut out."""
+        """Turn the wrist target toward `yaw` by at most `wrist_rate` a step (a snap turn shakes the nut)."""
         self.wrist_yaw += float(np.clip(yaw - self.wrist_yaw, -self.wrist_rate, self.wrist_rate))
         self.set_wrist(self.wrist_yaw)
 
@@ -185,7 +185,7 @@ class NutAssemblyExpert(TopPinchExpert):
             self.servo.max_step = self.p.max_step
 
     def dropped(self) -> bool:
-        """The nut fell out of the hand on the way: it lies far below the hand (the hand opens and retries)."""
+        """The nut fell out of the hand on the way: it lies far below the hand (the hand goes back for it)."""
         gap = self.sim.eef_pose_base()[0][2] - self.nut_centre()[2]
         return gap > 0.15 and self.retries < self.max_retries
 
@@ -193,12 +193,28 @@ class NutAssemblyExpert(TopPinchExpert):
     def release_pose(self) -> np.ndarray:
         return hand_pose(-0.8, self.p.grasp_thumb)
 
+    def hole_point(self) -> np.ndarray:
+        """Where the hole's axis crosses the height of the peg top: the point to put on the peg axis.
+
+        A nut hanging from its handle tilts (15-40 degrees measured); lined up by its centre it meets the
+        peg top off-centre and wedges, lined up by its axis it slides on."""
+        centre = self.nut_centre()
+        _, r = self.sim.base_pose()
+        axis = (r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3))[:, 2]
+        if abs(axis[2]) < 0.5:  # hanging past 60 degrees: no sensible axis point
+            return centre
+        return centre + (PEG_TOP_Z - centre[2]) / axis[2] * axis
+
     def measured_in_hand(self) -> np.ndarray:
-        """Grip site minus nut centre, in the frame of the wrist's turn (it turns with the wrist)."""
-        return self.yaw.T @ (self.sim.eef_pose_base()[0] - self.nut_centre())
+        """Grip site minus the hole point (x, y) and minus the nut centre (z), in the frame of the wrist's
+        turn (it turns with the wrist)."""
+        eef = self.sim.eef_pose_base()[0]
+        rel = eef - self.hole_point()
+        rel[2] = eef[2] - self.nut_centre()[2]
+        return self.yaw.T @ rel
 
     def over_peg(self, height: float, track: float = 0.0) -> np.ndarray:
-        """Grip-site target that puts the nut centre over the peg axis at `height`.
+        """Grip-site target that puts the hole point on the peg axis and the nut centre at `height`.
 
         The in-hand offset is the one measured after the lift, turned with the wrist. While the hand moves
         fast it is not re-measured: a nut swinging back in the hand would push the target forward, and the
@@ -228,7 +244,7 @@ class NutAssemblyExpert(TopPinchExpert):
             # the wrist straightens on the way: held straight, the nut's centre sits 11 cm in front of the
             # grip site whichever side the handle was taken from, so the grip site stays within reach
             self.turn_wrist_towards(0.0)
-            nut, peg = self.nut_centre(), self.peg()
+            nut, peg = self.hole_point(), self.peg()
             off = float(np.linalg.norm(nut[:2] - peg[:2]))
             if phase == "move" and self._dist < 0.015 and self.t_phase > 3 and self.wrist_yaw == 0.0:
                 self.goto("align")
@@ -250,7 +266,7 @@ class NutAssemblyExpert(TopPinchExpert):
             return self.release_at, hand
         # retreat: back toward the robot and up, off the handle
         back = np.array([-0.03, 0.0, 0.03]) if self.t_phase < 15 else np.array([-0.08, 0.0, 0.12])
-        if self.first_success is not None and self.steps - self.first_success >= p.hold_after_success:
-            if self.t_phase >= 10:
-                self.done = True
+        held_off = self.first_success is not None and self.steps - self.first_success >= p.hold_after_success
+        if held_off and self.t_phase >= 10:
+            self.done = True
         return self.retreat_from + back, self.release_pose
