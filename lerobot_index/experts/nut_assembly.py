@@ -1,24 +1,42 @@
 """Scripted NutAssemblyRound expert (GR-1 + dexterous hand): pinch the round nut's handle, put it on the peg.
 
-Measured facts it relies on (robosuite 1.5.2, torso yaw 0.6 / pitch 0.85, base frame `robot0_base`):
-- The round nut lies on the table with its centre at z -0.12 (table top -0.13), x 0.435-0.44, y -0.225..-0.11,
-  any yaw. Its handle is a 5 x 3.2 x 2 cm bar whose centre (the handle site) sits 6 cm from the nut centre
-  along the nut's x axis; the ring (inner radius 3.1 cm, outer 5.4 cm) leaves 3 cm of free handle.
-- The round peg (radius 2 cm) stands at (0.78, -0.10), its top at z 0.0; 1.1 cm radial clearance in the hole.
-  Success (robosuite's `on_peg`): nut centre within 3 cm of the peg axis in x and y, below z -0.08, and the
-  grip site more than 4.2 cm from the nut centre.
-- Palm-down orientations turned about the vertical by psi are reached at the nut within 1-2 degrees for
-  |psi| <= 40 degrees, within 5-7 degrees at 60, and not at 90 (the arm runs out of wrist and shoulder).
-  Near the peg the grip site reaches x 0.72 (any psi in +-40 degrees) but not 0.78: the grip site must stay
-  on the robot's side of the peg, so the handle has to point back toward the robot when the nut is placed.
+Phases: pre (above the handle, wrist turned, hand pre-shaped) -> descend -> close -> settle -> lift -> move
+(carry, wrist straightening) -> align (hole over the peg) -> lower (down the peg) -> release (once the ring
+is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
+The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile.
+
+Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
+frame `robot0_base`):
+- The round nut settles with its centre at z -0.12 (table top -0.13), x 0.435-0.44, y -0.225..-0.11, any
+  yaw. Its handle is a 5 x 3.2 x 2 cm bar whose centre (the handle site, the reach point) sits 6 cm from the
+  nut centre along the nut's x axis; the ring (inner radius 3.1 cm, outer 5.4 cm) leaves 3 cm of free
+  handle. The nut weighs about 19 g.
+- The round peg (radius 2 cm) stands at (0.78, -0.10), its top at z 0.0; 1.1 cm radial clearance in the
+  hole. Success (robosuite's `on_peg`): nut centre within 3 cm of the peg axis in x and y, below z -0.08,
+  and the grip site more than 4.2 cm from the nut centre.
+- Waist yaw: with the default 0.6 the grip site stalls 3.5-6 cm short of pre-grasp targets at y -0.25..-0.36
+  (right of the nut, where a turned wrist puts it); with 0.3 it reaches them within 4 mm, and still reaches
+  the place targets (x 0.64-0.70, y -0.1..-0.2) in 200 steps. Hence `TaskSpec(torso_yaw=0.3)`.
+- Wrist turn psi (palm-down orientation turned about the vertical) at the nut: to the right (+psi) reached
+  within 3 degrees up to 75 (nut at y -0.12) or 60 (y -0.22); toward the midline only to about -30..-45,
+  with 10-20 degrees of orientation error (the right shoulder roll is at its limit). Limits used: +70/-35.
 - The pinch closes along the hand's forward axis (thumb under the palm, fingers curling back), so the
-  handle is taken across its 3.2 cm width: the wrist turns so the handle lies along the hand's lateral axis,
-  the four fingers spread along the handle (they resist the nut's weight twisting it about the pinch axis).
-  Handles within +-30 degrees of the base x axis need more turn than the wrist has: they are pinched
-  obliquely, at the wrist limit.
-- Holding the nut rigidly, turning the wrist by delta turns the nut about the grip site by delta: during the
-  transport the wrist turns (within its limits) to swing the nut's centre as far forward of the hand as it
-  goes, which keeps the grip site within reach when the nut centre is over the peg.
+  handle is taken across its width: the wrist turns so the handle lies along the hand's lateral axis.
+  Handles whose turn lies beyond those limits (pointing at the robot within 20 degrees, or needing more
+  than 35 degrees toward the midline) are pinched obliquely at the limit; those grasps mostly fail, and
+  so do turns past about 55 degrees to the right.
+- The grasp is weak about the pinch axis: the nut's centre is 6 cm beside the pinch, and lifted it tilts
+  15-65 degrees (hanging from the handle), more as the low-gain fingers keep creeping closed (ring and
+  little finger, beyond the handle's tip, go from 0.5 to 1.2 rad over 60 steps) and often slips out.
+- OSC realises only about a quarter of each commanded step per control step far from the target, so the
+  carry commands 0.02-0.03 m steps. Re-measuring the in-hand offset every step while carrying makes a
+  feedback loop (the nut swings back, the target moves forward, the hand chases it) that flung the nut:
+  the offset is measured once after the lift and only low-pass tracked near the peg.
+- With the wrist straight the nut centre sits about 11 cm in front of the grip site, whichever side the
+  handle was taken from, so the wrist straightens (2 degrees a step) on the way to the peg.
+- A nut held on while it is pushed down the peg wedges tilted half way; released once its ring is around
+  the peg top it slides down on its own more often. The hole's axis (not the centre of a tilted nut) is
+  lined up with the peg.
 """
 
 from __future__ import annotations
@@ -46,9 +64,6 @@ class NutParams(PinchParams):
     """Pinch point beyond the handle site, outward along the handle (m): the fingers clear the ring."""
     carry_clearance: float = 0.05
     """Nut centre above the peg top while it is carried over the peg (m)."""
-    outer_fingers: float | None = None
-    """Grasp command of the ring and little fingers, which close beyond the handle's tip (None: as the
-    others): fully curled they creep under the handle and lever it out of the pinch."""
     lower_step: float = 0.012
     """Speed cap (m per step) while the nut slides down the peg."""
     release_depth: float = 0.02
@@ -159,14 +174,6 @@ class NutAssemblyExpert(TopPinchExpert):
         self.wrist_yaw += float(np.clip(yaw - self.wrist_yaw, -self.wrist_rate, self.wrist_rate))
         self.set_wrist(self.wrist_yaw)
 
-    def __init__(self, sim, params: NutParams):
-        super().__init__(sim, params)
-        if params.outer_fingers is not None:
-            self.grasp_pose = self.grasp_pose.copy()
-            self.grasp_pose[:2] = params.outer_fingers  # pinky, ring
-            self.pre_shape = self.pre_shape.copy()
-            self.pre_shape[:2] = np.minimum(self.pre_shape[:2], params.outer_fingers)
-
     # ---- phases after the grasp -------------------------------------------------------------------------
     def goto(self, phase: str) -> None:
         super().goto(phase)
@@ -174,7 +181,6 @@ class NutAssemblyExpert(TopPinchExpert):
             self.wrist_yaw = self.grasp_yaw
             self.in_hand = self.measured_in_hand()
             self.servo.max_step = self.p.move_step
-            self.carried_from = self.nut_centre()[2]
         elif phase == "lower":
             self.servo.max_step = self.p.lower_step
             self.nut_z_log = []
