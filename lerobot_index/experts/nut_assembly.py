@@ -4,6 +4,8 @@ Phases: pre (above the handle, wrist turned, hand pre-shaped) -> descend -> clos
 (carry, wrist straightening) -> align (hole over the peg) -> lower (down the peg) -> release (once the ring
 is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile.
+Measured: 3 successes in seeds 0-49 (5, 31, 46); most episodes lose the nut from the handle pinch (slips in
+the lift, falls in the carry) or wedge it tilted on the peg. See the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
 frame `robot0_base`):
