@@ -12,10 +12,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_index.envs.gym_env import RobosuiteDexEnv
+from lerobot_index.experts.nut_assembly import NutAssemblyExpert
 from lerobot_index.experts.pick_place import PickPlaceCanExpert
 from lerobot_index.experts.pinch import StackExpert, TopPinchExpert
 
-EXPERTS = {"Lift": TopPinchExpert, "Stack": StackExpert, "PickPlaceCan": PickPlaceCanExpert}
+EXPERTS = {
+    "Lift": TopPinchExpert,
+    "Stack": StackExpert,
+    "PickPlaceCan": PickPlaceCanExpert,
+    "NutAssemblyRound": NutAssemblyExpert,
+}
 STYLE_STREAM = 0x1DE  # style randomness is a separate stream from robosuite's placement randomness
 
 

@@ -1,0 +1,282 @@
+"""Scripted NutAssemblyRound expert (GR-1 + dexterous hand): pinch the round nut's handle, put it on the peg.
+
+Phases: pre (above the handle, wrist turned, hand pre-shaped) -> descend -> close -> settle -> lift -> move
+(carry, wrist straightening) -> align (hole over the peg) -> lower (down the peg) -> release (once the ring
+is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
+The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile.
+Measured: 3 successes in seeds 0-49 (5, 31, 46); most episodes lose the nut from the handle pinch (slips in
+the lift, falls in the carry) or wedge it tilted on the peg. See the facts below before tuning.
+
+Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
+frame `robot0_base`):
+- The round nut settles with its centre at z -0.12 (table top -0.13), x 0.435-0.44, y -0.225..-0.11, any
+  yaw. Its handle is a 5 x 3.2 x 2 cm bar whose centre (the handle site, the reach point) sits 6 cm from the
+  nut centre along the nut's x axis; the ring (inner radius 3.1 cm, outer 5.4 cm) leaves 3 cm of free
+  handle. The nut weighs about 19 g.
+- The round peg (radius 2 cm) stands at (0.78, -0.10), its top at z 0.0; 1.1 cm radial clearance in the
+  hole. Success (robosuite's `on_peg`): nut centre within 3 cm of the peg axis in x and y, below z -0.08,
+  and the grip site more than 4.2 cm from the nut centre.
+- Waist yaw: with the default 0.6 the grip site stalls 3.5-6 cm short of pre-grasp targets at y -0.25..-0.36
+  (right of the nut, where a turned wrist puts it); with 0.3 it reaches them within 4 mm, and still reaches
+  the place targets (x 0.64-0.70, y -0.1..-0.2) in 200 steps. Hence `TaskSpec(torso_yaw=0.3)`.
+- Wrist turn psi (palm-down orientation turned about the vertical) at the nut: to the right (+psi) reached
+  within 3 degrees up to 75 (nut at y -0.12) or 60 (y -0.22); toward the midline only to about -30..-45,
+  with 10-20 degrees of orientation error (the right shoulder roll is at its limit). Limits used: +70/-35.
+- The pinch closes along the hand's forward axis (thumb under the palm, fingers curling back), so the
+  handle is taken across its width: the wrist turns so the handle lies along the hand's lateral axis.
+  Handles whose turn lies beyond those limits (pointing at the robot within 20 degrees, or needing more
+  than 35 degrees toward the midline) are pinched obliquely at the limit; those grasps mostly fail, and
+  so do turns past about 55 degrees to the right.
+- The grasp is weak about the pinch axis: the nut's centre is 6 cm beside the pinch, and lifted it tilts
+  15-65 degrees (hanging from the handle), more as the low-gain fingers keep creeping closed (ring and
+  little finger, beyond the handle's tip, go from 0.5 to 1.2 rad over 60 steps) and often slips out.
+- OSC realises only about a quarter of each commanded step per control step far from the target, so the
+  carry commands 0.02-0.03 m steps. Re-measuring the in-hand offset every step while carrying makes a
+  feedback loop (the nut swings back, the target moves forward, the hand chases it) that flung the nut:
+  the offset is measured once after the lift and only low-pass tracked near the peg.
+- With the wrist straight the nut centre sits about 11 cm in front of the grip site, whichever side the
+  handle was taken from, so the wrist straightens (2 degrees a step) on the way to the peg.
+- A nut held on while it is pushed down the peg wedges tilted half way; released once its ring is around
+  the peg top it slides down on its own more often. The hole's axis (not the centre of a tilted nut) is
+  lined up with the peg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from lerobot_index.envs.dex_sim import PALM_DOWN
+from lerobot_index.experts.hand_profiles import closing, hand_pose
+from lerobot_index.experts.pinch import PinchParams, TopPinchExpert
+
+PEG_TOP_Z = 0.0
+"""The round peg's top in the base frame (world 0.95, the base at 0.95)."""
+
+
+@dataclass
+class NutParams(PinchParams):
+    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.068)
+    move_step: float = 0.025
+    """Speed cap (m per step) of the carry's servo command (OSC realises about a quarter of it per step)."""
+    along_handle: float = 0.012
+    """Pinch point beyond the handle site, outward along the handle (m): the fingers clear the ring."""
+    carry_clearance: float = 0.05
+    """Nut centre above the peg top while it is carried over the peg (m)."""
+    lower_step: float = 0.012
+    """Speed cap (m per step) while the nut slides down the peg."""
+    release_depth: float = 0.02
+    """Nut centre below the peg top when the hand opens (m): the ring is around the peg and slides down it
+    on its own. Held on, a nut hanging tilted from its handle wedges on the peg half way down."""
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator, hand: str = "fdh6") -> NutParams:
+        if hand != "fdh6":
+            raise ValueError(f"the NutAssemblyRound expert is tuned for the FDH-6 hand only, not {hand!r}")
+        base = PinchParams.sample(rng, hand)
+        return cls(
+            **{
+                **base.to_dict(),
+                "grasp_offset": (
+                    rng.uniform(-0.113, -0.107),
+                    rng.uniform(-0.003, 0.003),
+                    rng.uniform(0.065, 0.071),
+                ),
+                "lift_height": rng.uniform(0.17, 0.2),
+            },
+            move_step=rng.uniform(0.02, 0.03),
+            along_handle=rng.uniform(0.008, 0.016),
+            carry_clearance=rng.uniform(0.04, 0.06),
+            lower_step=rng.uniform(0.008, 0.014),
+            release_depth=rng.uniform(0.015, 0.03),
+        )
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+class NutAssemblyExpert(TopPinchExpert):
+    """Pinch the handle, lift, carry the nut's hole over the round peg, lower, release, retreat."""
+
+    params_class = NutParams
+    max_wrist_turn = np.radians(70.0)
+    """Turn toward the right (fingers toward -y); with waist yaw 0.3 it is reached within 3 degrees at 75."""
+    max_wrist_turn_left = np.radians(35.0)
+    """Turn toward the midline: the right shoulder roll is at its limit there, 35 degrees is about all."""
+    wrist_rate = np.radians(2.0)
+    """Wrist turn per step while the nut is carried."""
+
+    phase_order = (
+        *TopPinchExpert.phase_order,
+        "move",
+        "align",
+        "lower",
+        "release",
+        "retreat",
+    )
+    ends_on_timeout = True
+    phase_caps: ClassVar[dict[str, int]] = {
+        **TopPinchExpert.phase_caps,
+        "pre": 70,
+        "descend": 30,
+        "lift": 60,
+        "move": 120,
+        "align": 40,
+        "lower": 80,
+        "release": 30,
+        "retreat": 60,
+    }
+
+    table_nut_z = -0.12
+    """Nut centre resting on the table (base frame), also around the peg."""
+
+    # ---- geometry -----------------------------------------------------------------------------------------
+    def nut_centre(self) -> np.ndarray:
+        return self.to_base(self.sim.env.sim.data.xpos[self.sim.object_body_id])
+
+    def peg(self) -> np.ndarray:
+        env = self.sim.env
+        return self.to_base(env.sim.data.xpos[env.peg2_body_id])
+
+    def handle_dir(self) -> np.ndarray:
+        d = self.object_base() - self.nut_centre()
+        d[2] = 0.0
+        return d / max(np.linalg.norm(d), 1e-9)
+
+    def object_yaw(self) -> float:
+        """The wrist turn that lays the handle along the hand's lateral axis (pinch across its width).
+
+        Two turns 180 degrees apart do it; of those (and their clipped versions) the one nearest the ideal
+        turn within the wrist's asymmetric limits is taken, so a handle pointing at the robot is pinched with
+        the wrist turned right, where it has more room."""
+        phi = np.arctan2(*self.handle_dir()[1::-1])
+        best, best_err = 0.0, np.inf
+        for ideal in (_wrap(phi - np.pi / 2), _wrap(phi + np.pi / 2)):
+            yaw = float(np.clip(ideal, -self.max_wrist_turn_left, self.max_wrist_turn))
+            if abs(ideal - yaw) < best_err:
+                best, best_err = yaw, abs(ideal - yaw)
+        return best
+
+    def align_to_object(self) -> None:
+        self.grasp_yaw = self.object_yaw()
+        self.set_wrist(self.grasp_yaw)
+
+    def grasp_target(self) -> np.ndarray:
+        along = self.p.along_handle * self.handle_dir()
+        return self.anchor + along + self.yaw @ np.asarray(self.p.grasp_offset)
+
+    def set_wrist(self, yaw: float) -> None:
+        self.yaw = Rotation.from_euler("z", yaw).as_matrix()
+        self.target_rot = self.yaw @ self.tilt @ PALM_DOWN
+
+    def turn_wrist_towards(self, yaw: float) -> None:
+        """Turn the wrist target toward `yaw` by at most `wrist_rate` a step (a snap turn shakes the nut)."""
+        self.wrist_yaw += float(np.clip(yaw - self.wrist_yaw, -self.wrist_rate, self.wrist_rate))
+        self.set_wrist(self.wrist_yaw)
+
+    # ---- phases after the grasp -------------------------------------------------------------------------
+    def goto(self, phase: str) -> None:
+        super().goto(phase)
+        if phase == "move":
+            self.wrist_yaw = self.grasp_yaw
+            self.in_hand = self.measured_in_hand()
+            self.servo.max_step = self.p.move_step
+        elif phase == "lower":
+            self.servo.max_step = self.p.lower_step
+            self.nut_z_log = []
+        elif phase == "release":
+            self.release_at = self.sim.eef_pose_base()[0]
+        elif phase == "retreat":
+            self.retreat_from = self.sim.eef_pose_base()[0]
+            self.servo.max_step = self.p.max_step
+
+    def dropped(self) -> bool:
+        """The nut fell out of the hand on the way: it lies far below the hand (the hand goes back for it)."""
+        gap = self.sim.eef_pose_base()[0][2] - self.nut_centre()[2]
+        return gap > 0.15 and self.retries < self.max_retries
+
+    @property
+    def release_pose(self) -> np.ndarray:
+        return hand_pose(-0.8, self.p.grasp_thumb)
+
+    def hole_point(self) -> np.ndarray:
+        """Where the hole's axis crosses the height of the peg top: the point to put on the peg axis.
+
+        A nut hanging from its handle tilts (15-40 degrees measured); lined up by its centre it meets the
+        peg top off-centre and wedges, lined up by its axis it slides on."""
+        centre = self.nut_centre()
+        _, r = self.sim.base_pose()
+        axis = (r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3))[:, 2]
+        if abs(axis[2]) < 0.5:  # hanging past 60 degrees: no sensible axis point
+            return centre
+        return centre + (PEG_TOP_Z - centre[2]) / axis[2] * axis
+
+    def measured_in_hand(self) -> np.ndarray:
+        """Grip site minus the hole point (x, y) and minus the nut centre (z), in the frame of the wrist's
+        turn (it turns with the wrist)."""
+        eef = self.sim.eef_pose_base()[0]
+        rel = eef - self.hole_point()
+        rel[2] = eef[2] - self.nut_centre()[2]
+        return self.yaw.T @ rel
+
+    def over_peg(self, height: float, track: float = 0.0) -> np.ndarray:
+        """Grip-site target that puts the hole point on the peg axis and the nut centre at `height`.
+
+        The in-hand offset is the one measured after the lift, turned with the wrist. While the hand moves
+        fast it is not re-measured: a nut swinging back in the hand would push the target forward, and the
+        hand after it (a feedback loop that flings the nut). Near the peg (`track` > 0) it follows the
+        measured offset through a low-pass filter, which corrects slips without that loop."""
+        if track > 0.0:
+            self.in_hand += track * (self.measured_in_hand() - self.in_hand)
+        rel = self.yaw @ self.in_hand
+        peg = self.peg()
+        return np.array([peg[0] + rel[0], peg[1] + rel[1], height + rel[2]])
+
+    def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, phase = self.p, self.phase
+        if phase == "lift" and self.lost_grasp():
+            return self.regrasp()
+        if phase == "lift":
+            target = g + np.array([0.0, 0.0, p.lift_height])
+            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+                self.goto("move")
+            return target, self.grasp_pose
+        if phase in ("move", "align", "lower") and self.dropped():
+            self.servo.max_step = p.max_step
+            self.set_wrist(0.0)
+            return self.regrasp()
+        carry = PEG_TOP_Z + p.carry_clearance
+        if phase in ("move", "align"):
+            # the wrist straightens on the way: held straight, the nut's centre sits 11 cm in front of the
+            # grip site whichever side the handle was taken from, so the grip site stays within reach
+            self.turn_wrist_towards(0.0)
+            nut, peg = self.hole_point(), self.peg()
+            off = float(np.linalg.norm(nut[:2] - peg[:2]))
+            if phase == "move" and self._dist < 0.015 and self.t_phase > 3 and self.wrist_yaw == 0.0:
+                self.goto("align")
+            elif phase == "align" and off < 0.006 and self.t_phase > 3:
+                self.goto("lower")
+            return self.over_peg(carry, track=0.1 if phase == "align" else 0.0), self.grasp_pose
+        if phase == "lower":
+            target = self.over_peg(self.table_nut_z + 0.01, track=0.1)
+            nut_z = self.nut_centre()[2]
+            self.nut_z_log.append(nut_z)
+            stalled = self.t_phase > 20 and self.nut_z_log[-15] - nut_z < 0.003
+            if (nut_z < PEG_TOP_Z - p.release_depth or stalled) and self.t_phase > 3:
+                self.goto("release")
+            return target, self.grasp_pose
+        if phase == "release":
+            hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 10, "linear")
+            if self.t_phase >= 15:
+                self.goto("retreat")
+            return self.release_at, hand
+        # retreat: back toward the robot and up, off the handle
+        back = np.array([-0.03, 0.0, 0.03]) if self.t_phase < 15 else np.array([-0.08, 0.0, 0.12])
+        held_off = self.first_success is not None and self.steps - self.first_success >= p.hold_after_success
+        if held_off and self.t_phase >= 10:
+            self.done = True
+        return self.retreat_from + back, self.release_pose
