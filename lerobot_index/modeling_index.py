@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pretrained import PreTrainedPolicy
-from safetensors.torch import load_model
+from safetensors.torch import load_file
 from torch import Tensor
 
 from lerobot_index.configuration_index import IndexConfig
@@ -67,9 +67,23 @@ class IndexPolicy(PreTrainedPolicy):
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
 
     def _load_stage1(self, path: Path) -> None:
+        """The checkpoint's weights, except tensors whose shape this variant changes: the Stage-1 run's
+        (untrained) hand decoder differs from a "vision_only" decoder, which has no Stage-1 chunk input,
+        so those keep their fresh initialisation (the decoder ablations share one Stage 1)."""
         file = path / "model.safetensors" if path.is_dir() else path
-        missing, unexpected = load_model(self, str(file), strict=False)
-        logger.info("Stage 2 from %s (missing %d, unexpected keys %d)", file, len(missing), len(unexpected))
+        own = self.state_dict()
+        weights = load_file(str(file))
+        reshaped = [k for k, v in weights.items() if k in own and own[k].shape != v.shape]
+        for key in reshaped:
+            del weights[key]
+        missing, unexpected = self.load_state_dict(weights, strict=False)
+        logger.info(
+            "Stage 2 from %s (missing %d, unexpected %d, reshaped (fresh) %d keys)",
+            file,
+            len(missing),
+            len(unexpected),
+            len(reshaped),
+        )
 
     # --- the step buffer and the freeze -------------------------------------------------------------
     def _after_load(self) -> None:

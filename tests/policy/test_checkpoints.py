@@ -98,3 +98,12 @@ def test_param_groups_keep_frozen_parameters():
     policy = small_policy(freeze_backbone_steps=10)
     backbone = next(g for g in policy.get_optim_params() if g["name"] == "backbone")
     assert backbone["params"] and not any(p.requires_grad for p in backbone["params"])
+
+
+def test_vision_only_stage2_starts_from_a_full_stage1_checkpoint(tmp_path):
+    stage1 = small_policy(seed=1)
+    stage1.save_pretrained(tmp_path)
+    stage2 = small_policy(seed=2, stage="2", vision_only=True, stage1_checkpoint=str(tmp_path))
+    torch.testing.assert_close(
+        stage2.model.backbone.expert.action_out.weight, stage1.model.backbone.expert.action_out.weight
+    )
