@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from lerobot_index.training import last_checkpoint, lerobot_train
+
 logger = logging.getLogger(__name__)
 
 
@@ -139,27 +141,6 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
     return {"episodes": result.episodes, "frames": result.frames, "root": str(result.root)}
 
 
-def _lerobot_train(output_dir: Path, flags: list[str]) -> None:
-    """lerobot-train as a user runs it (its own logging shows progress); resumes an interrupted run."""
-    import os
-    import subprocess
-    import sys
-
-    binary = Path(sys.executable).parent / "lerobot-train"
-    last = output_dir / "checkpoints" / "last" / "pretrained_model"
-    if (last / "train_config.json").is_file():
-        command = [str(binary), f"--config_path={last / 'train_config.json'}", "--resume=true"]
-    else:
-        if output_dir.exists():  # started but no checkpoint yet: lerobot-train refuses an existing dir
-            import shutil
-
-            shutil.rmtree(output_dir)
-        command = [str(binary), *flags, f"--output_dir={output_dir}"]
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    logger.info("running %s", " ".join(command))
-    subprocess.run(command, check=True, env=env)
-
-
 def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
     s = scale(quick)
     return [
@@ -178,13 +159,13 @@ def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
 
 
 def checkpoint(stage_dir: Path) -> Path:
-    return stage_dir / "train" / "checkpoints" / "last" / "pretrained_model"
+    return last_checkpoint(stage_dir / "train")
 
 
 def _train_stage1_stage(stage_dir: Path, quick: bool) -> dict:
     """Tiny InDex Stage 1 (backbone + EEF–γ flow head) with lerobot-train."""
     steps = scale(quick).train_steps_stage1
-    _lerobot_train(
+    lerobot_train(
         stage_dir / "train",
         ["--policy.type=index", "--policy.stage=1", *_train_flags(stage_dir, quick, steps)],
     )
@@ -196,7 +177,7 @@ def _train_stage2_stage(stage_dir: Path, quick: bool) -> dict:
     steps = scale(quick).train_steps_stage2
     stage1 = checkpoint(stage_dir.parent / "train_stage1")
     flags = [f"--policy.path={stage1}", "--policy.stage=2", *_train_flags(stage_dir, quick, steps)]
-    _lerobot_train(stage_dir / "train", flags)
+    lerobot_train(stage_dir / "train", flags)
     return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
 
 
