@@ -113,11 +113,23 @@ def _cmd_sweep_gamma(args: argparse.Namespace) -> int:
         offsets=offsets,
         seed=args.seed,
         episode_length=args.episode_length,
+        hand=args.hand,
+        workers=args.workers,
+        device=args.device,
     )
     for task, by_offset in results["tasks"].items():
         rates = ", ".join(f"{k}: {100 * (v['SR_task'] or 0):.0f}%" for k, v in by_offset.items())
         print(f"{task}: {rates}")
     print(f"written to {args.output_dir}/sweep.json, sweep.png")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.compare import resolve_config_path, run_compare
+
+    output_dir = Path(args.output_dir or f"outputs/compare/{resolve_config_path(args.config).stem}")
+    run_compare(args.config, output_dir)
+    print((output_dir / "results.md").read_text())
     return 0
 
 
@@ -334,8 +346,21 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--offsets", default=",".join(str(k) for k in range(-12, 13, 3)))
     sw.add_argument("--seed", type=int, default=1000)
     sw.add_argument("--episode-length", type=int, default=None)
+    sw.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
+    sw.add_argument("--workers", type=int, default=1, help="eval processes (same records as 1)")
+    sw.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
     sw.add_argument("--output-dir", default="outputs/sweep_gamma")
     sw.set_defaults(func=_cmd_sweep_gamma)
+
+    cmp = sub.add_parser(
+        "compare",
+        help="train and evaluate InDex, its ablations, ACT and Diffusion Policy on one dataset (resumable)",
+        description="CONFIG: a JSON file, or the name of one in policies_configs/ (compare_default, "
+        "compare_tiny). Finished steps are skipped on a rerun; see README 'Comparing InDex ...'.",
+    )
+    cmp.add_argument("config", help="e.g. compare_default or path/to/config.json")
+    cmp.add_argument("--output-dir", default=None, help="default: outputs/compare/<config name>")
+    cmp.set_defaults(func=_cmd_compare)
 
     tr = sub.add_parser(
         "trajectories", help="stochastic rollouts from one initial state: EEF paths, γ̂ by phase"
@@ -380,6 +405,9 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(message)s"
     )
+    # basicConfig does nothing when an import (robosuite) has configured the root logger already: the
+    # project's own progress lines (demo / compare stages) must still show.
+    logging.getLogger("lerobot_index").setLevel(logging.DEBUG if args.verbose else logging.INFO)
     if not args.verbose:
         # robosuite warns on every env build that GR-1 has no "legs"/"base" for the BASIC controller config
         logging.getLogger("robosuite_logs").setLevel(logging.ERROR)

@@ -28,7 +28,12 @@ def lerobot_train(output_dir: Path, flags: list[str]) -> list[str]:
         if output_dir.exists():  # started but no checkpoint yet: lerobot-train refuses an existing dir
             shutil.rmtree(output_dir)
         command = [str(binary), *flags, f"--output_dir={output_dir}"]
+    run_tool(command)
+    return command
+
+
+def run_tool(command: list[str]) -> None:
+    """A console script of the pipeline (lerobot-train, lerobot-index ...), offline, its output shown."""
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     logger.info("running %s", " ".join(command))
     subprocess.run(command, check=True, env=env)
-    return command

@@ -30,6 +30,9 @@ def sweep_gamma(
     seed: int = 1000,
     episode_length: int | None = None,
     max_videos: int = 0,
+    hand: str = "fdh6",
+    workers: int = 1,
+    device: str | None = None,
 ) -> dict:
     output_dir = Path(output_dir)
     results: dict = {"offsets": list(offsets), "tasks": {t: {} for t in tasks}, "seeds": None}
@@ -45,6 +48,9 @@ def sweep_gamma(
                     seed=seed,
                     max_videos=max_videos,
                     episode_length=episode_length,
+                    hand=hand,
+                    workers=workers,
+                    device=device,
                     policy_overrides={"gamma_shift": offset},
                 )
             )

@@ -76,7 +76,9 @@ def _parse(name: str) -> TrainPipelineConfig:
 
 
 def test_every_preset_file_is_listed_here():
-    assert sorted(p.stem for p in PRESETS.glob("*.json")) == sorted(VARIANTS)
+    # compare_*.json are `lerobot-index compare` configurations (tests/analysis/test_compare.py)
+    presets = [p.stem for p in PRESETS.glob("*.json") if not p.stem.startswith("compare_")]
+    assert sorted(presets) == sorted(VARIANTS)
 
 
 @pytest.mark.parametrize("name", VARIANTS)

@@ -1,0 +1,183 @@
+"""`lerobot-index compare`: the tiny configuration end to end (collect, convert, lerobot-train, eval, the γ̂
+sweep, the results table), a rerun that skips what is finished, and the plans of the shipped configs."""
+
+import json
+import time
+
+import pytest
+
+from lerobot_index.analysis.compare import CompareConfig, Comparison, resolve_config_path
+from lerobot_index.analysis.funnel_report import load_episodes
+from lerobot_index.cli import main
+
+TINY = "compare_tiny"
+PAPER_VARIANTS = {
+    "index_full_stage1",
+    "index_full_stage2",
+    "index_native",
+    "index_no_gamma_stage1",
+    "index_no_gamma_stage2",
+    "index_mlp_hand_stage2",
+    "index_vision_only_stage2",
+    "index_direct_projection",
+    "index_coupled",
+    "act_baseline",
+    "diffusion_baseline",
+}
+
+
+def _markers(out):
+    return {str(p.relative_to(out)): p.stat().st_mtime_ns for p in out.rglob(".done")}
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    assert main(["compare", TINY, "--output-dir", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def rerun(compared):
+    """A second run after the sweep's marker was removed (as if it had been killed after its offsets were
+    evaluated): (markers before, markers after, seconds)."""
+    (compared / "sweep_gamma" / ".done").unlink()
+    before = _markers(compared)
+    start = time.perf_counter()
+    assert main(["compare", TINY, "--output-dir", str(compared)]) == 0
+    return before, _markers(compared), time.perf_counter() - start
+
+
+@pytest.fixture(scope="module")
+def config():
+    return CompareConfig.load(TINY)
+
+
+@pytest.mark.slow
+def test_every_run_has_an_eval_record_and_run_jsons(compared, config):
+    for name, run in config.runs.items():
+        stages = ["eval", "train_stage1"] if run.stage1 else ["eval"]
+        stages += ["train_stage2"] if run.stage2 else []
+        for stage in stages:
+            record = json.loads((compared / "runs" / name / stage / "run.json").read_text())
+            assert record["status"] == "done" and record["wall_s"] > 0
+            assert record["commands"] and record["git"]["commit"]
+        assert (compared / "runs" / name / "eval" / "episodes.json").is_file()
+
+
+@pytest.mark.slow
+def test_training_run_json_holds_the_resolved_lerobot_config(compared, config):
+    for name, run in config.runs.items():
+        record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())
+        assert record["config"]["steps"] == config.stage_steps(run, 1)
+        assert (
+            record["config"]["policy"]["type"]
+            == json.loads((resolve_config_path(TINY).parent / f"{run.stage1}.json").read_text())["policy"][
+                "type"
+            ]
+        )
+
+
+@pytest.mark.slow
+def test_stage2_starts_from_the_stage1_checkpoint_of_its_run(compared, config):
+    for name, run in config.runs.items():
+        if run.stage2:
+            record = json.loads((compared / "runs" / name / "train_stage2" / "run.json").read_text())
+            source = run.stage1_from or name
+            assert record["config"]["policy"]["stage1_checkpoint"] == str(
+                compared
+                / "runs"
+                / source
+                / "train_stage1"
+                / "train"
+                / "checkpoints"
+                / "last"
+                / "pretrained_model"
+            )
+
+
+@pytest.mark.slow
+def test_results_table_counts_equal_the_per_episode_records(compared, config):
+    table = json.loads((compared / "results.json").read_text())["table"]
+    for name, run in config.runs.items():
+        episodes = load_episodes(compared / "runs" / name / "eval")
+        for task in config.task_names:
+            counts = table[run.label]["tasks"][task]["counts"]
+            mine = [e["funnel"] for e in episodes if e["task"] == task]
+            assert counts["episodes"] == len(mine) == config.eval_episodes
+            for event, key in (("reach", "reached"), ("grasp", "grasped"), ("task", "succeeded")):
+                assert counts[event] == sum(bool(f[key]) for f in mine)
+    markdown = (compared / "results.md").read_text()
+    assert all(f"| {run.label} |" in markdown for run in config.runs.values())
+    assert (compared / "funnel.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_every_run_evaluated_the_same_episode_seeds(compared, config):
+    seeds = {
+        name: [(e["task"], e["seed"]) for e in load_episodes(compared / "runs" / name / "eval")]
+        for name in config.runs
+    }
+    expected = [(t, config.eval_seed + i) for t in config.task_names for i in range(config.eval_episodes)]
+    assert all(s == expected for s in seeds.values()), seeds
+
+
+@pytest.mark.slow
+def test_sweep_evaluates_the_full_model_at_every_offset(compared, config):
+    sweep = json.loads((compared / "sweep_gamma" / "sweep.json").read_text())
+    assert sweep["offsets"] == config.sweep_offsets
+    for task in config.task_names:
+        assert [sweep["tasks"][task][str(k)]["counts"]["episodes"] for k in config.sweep_offsets] == [
+            config.sweep_episodes
+        ] * len(config.sweep_offsets)
+    record = json.loads((compared / "sweep_gamma" / "run.json").read_text())
+    assert f"--policy-path={compared / 'runs' / config.sweep_run}" in " ".join(record["commands"][0])
+
+
+@pytest.mark.slow
+def test_rerun_redoes_only_the_unfinished_step(rerun):
+    before, after, _ = rerun
+    redone = {k for k in after if before.get(k) != after[k]}
+    assert redone == {"sweep_gamma/.done"}
+
+
+@pytest.mark.slow
+def test_rerun_of_finished_steps_trains_nothing(rerun):
+    *_, seconds = rerun
+    assert seconds < 120  # the sweep keeps its evaluated offset; any training or eval would add minutes
+
+
+@pytest.mark.parametrize("name", [TINY, "compare_default"])
+def test_shipped_config_plans_every_step_with_existing_presets(tmp_path, name):
+    cfg = CompareConfig.load(name)  # validates presets and stage1_from order
+    comparison = Comparison(cfg, tmp_path)
+    folders = [s.folder for s in comparison.steps()]
+    assert folders[: len(cfg.tasks) + 1] == [f"data/collect_{t}" for t in cfg.task_names] + ["data/convert"]
+    for run_name, run in cfg.runs.items():
+        assert f"runs/{run_name}/eval" in folders
+        for stage in (1, 2) if run.stage2 else (1,):
+            if stage == 1 and run.stage1_from:
+                continue
+            flags = comparison.train_flags(run_name, stage)
+            assert f"--batch_size={cfg.batch_size}" in flags and f"--seed={cfg.seed}" in flags
+            if stage == 2:  # its own Stage 1, or the one it shares
+                source = tmp_path / "runs" / (run.stage1_from or run_name) / "train_stage1" / "train"
+                assert f"--policy.stage1_checkpoint={source}/checkpoints/last/pretrained_model" in flags
+
+
+def test_default_config_compares_every_paper_variant_on_two_tasks_with_50_episodes():
+    cfg = CompareConfig.load("compare_default")
+    presets = {p for run in cfg.runs.values() for p in (run.stage1, run.stage2) if p}
+    assert presets == PAPER_VARIANTS
+    assert len(cfg.tasks) >= 2 and "Lift" in cfg.task_names
+    assert cfg.eval_episodes >= 50
+    assert cfg.sweep_run is not None and cfg.runs[cfg.sweep_run].stage1 == "index_full_stage1"
+
+
+def test_one_stage_runs_get_as_many_updates_as_two_stage_runs():
+    cfg = CompareConfig.load("compare_default")
+    full = cfg.runs[cfg.sweep_run]
+    two_stage = cfg.stage_steps(full, 1) + cfg.stage_steps(full, 2)
+    for name, run in cfg.runs.items():
+        if run.single_stage and not run.steps_stage1:
+            assert cfg.stage_steps(run, 1) == two_stage, name
