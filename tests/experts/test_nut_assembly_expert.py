@@ -32,16 +32,12 @@ def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bound
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
     assert errors[0] == 0.0  # the first state is set exactly
     # open-loop replay drifts (MuJoCo's warm start is not in the flattened state); measured on this demo
-    # (350 steps): median 0.26, max 23.6 (velocities included; the max comes where the nut is let go)
-    assert np.median(errors) < 0.5 and errors.max() < 40.0
+    # (304 steps): median configuration error 0.043, max 0.20 (rad / m, where the nut is let go)
+    assert np.median(errors) < 0.1 and errors.max() < 0.5
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="open-loop replay does not reproduce the nut on the peg (measured on seeds 5, 31, 46): the handle "
-    "pinch is marginal and the replay's drift changes how the nut hangs and slides",
-)
 def test_a_scripted_nut_assembly_episode_replays_to_the_recorded_success(nut_replay):
+    # it did not before the replay set OSC's nullspace posture to the recording's (seeds 5, 31, 46)
     _, _, _, success = nut_replay
     assert success
