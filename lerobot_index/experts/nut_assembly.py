@@ -238,13 +238,8 @@ class NutAssemblyExpert(TopPinchExpert):
 
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
-        if phase == "lift" and self.lost_grasp():
-            return self.regrasp()
         if phase == "lift":
-            target = g + np.array([0.0, 0.0, p.lift_height])
-            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
-                self.goto("move")
-            return target, self.grasp_pose
+            return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.grasp_pose)
         if phase in ("move", "align", "lower") and self.dropped():
             self.servo.max_step = p.max_step
             self.set_wrist(0.0)

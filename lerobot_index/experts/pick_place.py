@@ -189,15 +189,10 @@ class PickPlaceCanExpert(TopPinchExpert):
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
         if phase == "lift":
-            if self.lost_grasp():
-                return self.regrasp()
             # up until the can's bottom clears the walls, pulled in from bin1's far wall: the carried can
             # tilts and swings out along the fingers as the wrist turns (measured: it caught the far wall)
             pull_in = min(0.0, MAX_CARRY_X - self.anchor[0])
-            target = g + np.array([pull_in, 0.0, self.carry_z - self.anchor[2]])
-            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
-                self.goto("move")
-            return target, self.hold_pose
+            return self.lift_to(g + np.array([pull_in, 0.0, self.carry_z - self.anchor[2]]), self.hold_pose)
         above = np.array([*p.place_xy, self.carry_z])
         if phase == "move":
             # A set-point gliding along the straight path at the carry speed and waiting for the hand when it

@@ -221,6 +221,15 @@ class TopPinchExpert:
             return self.regrasp()
         return g + np.array([0.0, 0.0, self.p.lift_height]), self.grasp_pose
 
+    def lift_to(self, target: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The lift of an expert that carries the object on: a lost grasp is retried from above; once the hand
+        is up at `target`, the "move" phase follows."""
+        if self.lost_grasp():
+            return self.regrasp()
+        if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+            self.goto("move")
+        return target, hand
+
     def lost_grasp(self) -> bool:
         """The hand is well on its way up but the object stayed behind: it slipped, or was never held."""
         lifted = self.object_base()[2] - self.anchor[2]
@@ -290,13 +299,8 @@ class StackExpert(TopPinchExpert):
 
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
-        if phase == "lift" and self.lost_grasp():
-            return self.regrasp()
         if phase == "lift":
-            target = g + np.array([0.0, 0.0, p.lift_height])
-            if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
-                self.goto("move")
-            return target, self.grasp_pose
+            return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.grasp_pose)
         above_b = self.cube_b() + self.in_hand
         if phase == "move":
             if self._dist < 0.015 and self.t_phase > 3:
