@@ -10,12 +10,10 @@ typical drift while a demo replayed against the wrong model, first state or acti
 more and fails its task.
 """
 
-import h5py
 import numpy as np
 import pytest
 
-from lerobot_index.experts.collect import collect
-from lerobot_index.experts.replay import env_from_file, replay_actions
+from tests.experts.demo_replay import collect_and_replay
 
 MAX_QPOS_DRIFT = 0.1
 """Max over a Lift / FDH-6 demo (measured 0.03)."""
@@ -30,22 +28,10 @@ EXPERT_CASES = [
 
 
 @pytest.fixture(scope="module", params=EXPERT_CASES)
-def demo_file(request, tmp_path_factory):
+def replay(request, tmp_path_factory):
     task, hand, seed = request.param
-    path = tmp_path_factory.mktemp("demos") / f"{task}_{hand}.hdf5"
-    summary = collect(task, hand, episodes=1, out=path, seed=seed, progress=False)
-    assert summary["demos"] == 1
-    return path
-
-
-@pytest.fixture(scope="module")
-def replay(demo_file):
-    with h5py.File(demo_file) as f:
-        env = env_from_file(f)
-        try:
-            yield replay_actions(env, f["data"]["demo_1"])
-        finally:
-            env.close()
+    demo = collect_and_replay(task, hand, seed, tmp_path_factory.mktemp("demos"))
+    return demo.errors, demo.success
 
 
 def test_the_replay_starts_exactly_at_the_recorded_first_state(replay):

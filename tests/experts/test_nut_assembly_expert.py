@@ -1,11 +1,9 @@
 """The scripted NutAssemblyRound expert's demo, replayed the way robosuite's player replays it."""
 
-import h5py
 import numpy as np
 import pytest
 
-from lerobot_index.experts.collect import collect
-from lerobot_index.experts.replay import env_from_file, replay_actions
+from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 5
 """A seed whose scripted episode puts the nut on the peg (measured: 3 of seeds 0-49 do, 5, 31 and 46)."""
@@ -13,22 +11,12 @@ SUCCEEDING_SEED = 5
 
 @pytest.fixture(scope="module")
 def nut_replay(tmp_path_factory):
-    path = tmp_path_factory.mktemp("demos") / "nut.hdf5"
-    summary = collect("NutAssemblyRound", "fdh6", episodes=1, out=path, seed=SUCCEEDING_SEED, progress=False)
-    with h5py.File(path) as f:
-        demo = f["data"]["demo_1"]
-        seed = int(demo.attrs["index_seed"])
-        env = env_from_file(f)
-        try:
-            errors, success = replay_actions(env, demo)
-        finally:
-            env.close()
-    return summary, seed, errors, success
+    return collect_and_replay("NutAssemblyRound", "fdh6", SUCCEEDING_SEED, tmp_path_factory.mktemp("demos"))
 
 
 @pytest.mark.slow
 def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bounded_drift(nut_replay):
-    summary, seed, errors, _ = nut_replay
+    summary, seed, errors = nut_replay.summary, nut_replay.seed, nut_replay.errors
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
     assert errors[0] == 0.0  # the first state is set exactly
     # open-loop replay drifts (MuJoCo's warm start is not in the flattened state); measured on this demo
@@ -39,5 +27,5 @@ def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bound
 @pytest.mark.slow
 def test_a_scripted_nut_assembly_episode_replays_to_the_recorded_success(nut_replay):
     # it did not before the replay set OSC's nullspace posture to the recording's (seeds 5, 31, 46)
-    _, _, _, success = nut_replay
+    success = nut_replay.success
     assert success

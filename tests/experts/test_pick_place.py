@@ -1,11 +1,9 @@
-import h5py
 import numpy as np
 import pytest
 
-from lerobot_index.experts.collect import collect
 from lerobot_index.experts.episodes import EXPERTS
 from lerobot_index.experts.pick_place import PickPlaceCanExpert, PickPlaceParams
-from lerobot_index.experts.replay import env_from_file, replay_actions
+from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 5
 """A seed whose scripted episode succeeds (measured with the current expert: 5, 7, 8 and 11 of seeds 1-11
@@ -20,21 +18,11 @@ def test_pickplacecan_has_a_registered_expert_whose_style_varies_per_episode():
 
 @pytest.fixture(scope="module")
 def can_replay(tmp_path_factory):
-    path = tmp_path_factory.mktemp("demos") / "can.hdf5"
-    summary = collect("PickPlaceCan", "fdh6", episodes=1, out=path, seed=SUCCEEDING_SEED, progress=False)
-    with h5py.File(path) as f:
-        demo = f["data"]["demo_1"]
-        seed = int(demo.attrs["index_seed"])
-        env = env_from_file(f)
-        try:
-            errors, success = replay_actions(env, demo)
-        finally:
-            env.close()
-    return summary, seed, errors, success
+    return collect_and_replay("PickPlaceCan", "fdh6", SUCCEEDING_SEED, tmp_path_factory.mktemp("demos"))
 
 
 def test_a_scripted_pickplacecan_demo_replays_from_its_recorded_state_with_bounded_drift(can_replay):
-    summary, seed, errors, _ = can_replay
+    summary, seed, errors = can_replay.summary, can_replay.seed, can_replay.errors
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
     assert errors[0] == 0.0  # the first state is set exactly
     # open-loop replay drifts (MuJoCo's warm start is not in the flattened state): measured median
@@ -48,5 +36,5 @@ def test_a_scripted_pickplacecan_demo_replays_from_its_recorded_state_with_bound
     "replay changes how the can tilts in the top pinch",
 )
 def test_a_scripted_pickplacecan_episode_replays_to_the_recorded_success(can_replay):
-    _, _, _, success = can_replay
+    success = can_replay.success
     assert success
