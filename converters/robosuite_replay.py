@@ -197,12 +197,7 @@ class RobosuiteReplayer:
         size = self.image_size
         for state in states:
             self._set(state)
-            yield {
-                role: np.ascontiguousarray(
-                    self.env.sim.render(width=size, height=size, camera_name=cam)[::-1]
-                )
-                for role, cam in self.cameras.items()
-            }
+            yield {role: self.sim.render_camera(cam, size) for role, cam in self.cameras.items()}
 
     def close(self) -> None:
         self.env.close()

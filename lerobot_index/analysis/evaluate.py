@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot.utils.constants import ACTION
 from tqdm import tqdm
 
 from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
@@ -59,6 +60,10 @@ class EvalSettings:
     workers: int = 1
     """Processes sharing the episodes (each with its own env and policy copy). Every episode is seeded on
     its own (env seed, torch seed), so the records do not depend on how episodes are split."""
+    skip_unread_renders: bool = True
+    """Render the cameras only at the steps whose frames the policy reads (see `reads_next_frame`): a
+    chunking policy re-plans every few steps, and the render is most of a CPU control step. Episodes with
+    a video or a recording render every step."""
     torch_threads: int | None = 1
     """Torch CPU threads (None = torch's default). Batch-1 queries of small policies are many tiny ops:
     measured here, one thread answers a tiny InDex DDPM-100 query in 0.22 s where two threads spinning
@@ -72,8 +77,28 @@ def _image_size(policy_cfg) -> int:
     return 128
 
 
-def _gamma_recorder(records: list):
-    """`predicted_latents_callback` for rollout(): stores each newly computed γ̂ chunk with its step."""
+def reads_next_frame(policy) -> bool:
+    """Whether the policy's next `select_action` may read the next observation's camera images.
+
+    Chunking policies run their model only when their action queue is empty, on their last `n_obs_steps`
+    observations (InDex `_queue`, ACT `_action_queue`, Diffusion Policy `_queues["action"]`): with q actions
+    still queued the next frame is read only if q < n_obs_steps. A policy without a known queue (ACT with
+    temporal ensembling, any other type) is assumed to read every frame.
+    """
+    queue = getattr(policy, "_queue", None)
+    if queue is None:
+        queue = getattr(policy, "_action_queue", None)
+    if queue is None:
+        queue = (getattr(policy, "_queues", None) or {}).get(ACTION)
+    if queue is None:
+        return True
+    return len(queue) < getattr(policy.config, "n_obs_steps", 1)
+
+
+def _step_callback(records: list, vec, skip_renders: bool):
+    """`predicted_latents_callback` for rollout(), called after every `select_action`: stores each newly
+    computed γ̂ chunk with its step and, if `skip_renders`, lets the env skip the camera renders the policy
+    will not read (the records are identical either way: physics never depends on rendering)."""
     state = {"step": 0, "last": None}
 
     def callback(policy) -> None:
@@ -83,6 +108,8 @@ def _gamma_recorder(records: list):
             values = chunk.detach().float().cpu().reshape(chunk.shape[0], -1)[0]
             records.append({"step": state["step"], "gamma_hat": [round(float(v), 5) for v in values]})
         state["step"] += 1
+        if skip_renders and not reads_next_frame(policy):
+            vec.call("skip_next_render")
 
     return callback
 
@@ -197,7 +224,9 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
                         seeds=[env_seed],
                         return_observations=want_recording,
                         render_callback=render,
-                        predicted_latents_callback=_gamma_recorder(gammas),
+                        predicted_latents_callback=_step_callback(
+                            gammas, vec, settings.skip_unread_renders and not (want_video or want_recording)
+                        ),
                     )
                 finished = vec.call("pop_finished_episodes")[0]
                 if len(finished) != 1:

@@ -74,7 +74,7 @@ class SimConfig:
     hand: str = "fdh6"
     control_freq: int = 30
     cameras: tuple[tuple[str, str], ...] = ()
-    """(role, robosuite camera name) pairs to render; empty = no rendering (fast, for experts)."""
+    """(role, robosuite camera name) pairs the env renders; empty = no offscreen renderer (for experts)."""
     image_size: int = 128
     model_seed: int | None = 0
     """robosuite's env seed at construction, where it draws e.g. the Lift cube's size: fixed, so every env
@@ -100,17 +100,17 @@ def robosuite_make_kwargs(config: SimConfig) -> dict:
         controller_configs=load_composite_controller_config(controller="BASIC", robot=ROBOT),
         has_renderer=False,
         has_offscreen_renderer=bool(camera_names),
-        use_camera_obs=bool(camera_names),
-        camera_heights=config.image_size,
-        camera_widths=config.image_size,
+        # Cameras are rendered by `render_camera` after the step, not by robosuite's camera observables:
+        # those sample at a sub-step whose phase drifts against the 30 Hz control step (16 sub-steps of 2 ms
+        # vs a 33.3 ms period), so their frame is up to a step older than the state; and a render is
+        # most of a CPU control step, which evaluation skips when the policy will not read the frame.
+        use_camera_obs=False,
         control_freq=config.control_freq,
         horizon=100_000,  # episodes are ended by the wrapper; robosuite's own horizon never interferes
         ignore_done=True,
         hard_reset=False,
         reward_shaping=False,
     )
-    if camera_names:
-        kwargs["camera_names"] = camera_names
     if config.model_seed is not None:
         kwargs["seed"] = config.model_seed
     return kwargs
@@ -242,9 +242,9 @@ class DexSim:
         ):
             ctx.scn.flags[flag] = 0
 
-    def observations(self) -> dict:
-        """robosuite's observation dict after the current state (renders cameras if configured)."""
-        return self.env._get_observations(force_update=True)
+    def render_camera(self, camera: str, size: int) -> np.ndarray:
+        """Upright HWC uint8 image of `camera` in the current state (MuJoCo renders bottom row first)."""
+        return np.ascontiguousarray(self.env.sim.render(width=size, height=size, camera_name=camera)[::-1])
 
     # ---- frames and state ---------------------------------------------------------------------------------
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:

@@ -75,6 +75,7 @@ class RobosuiteDexEnv(gym.Env):
         self.observation_space = gym.spaces.Dict(spaces)
         self.action_space = gym.spaces.Box(-np.inf, np.inf, (ACTION_DIM,), dtype=np.float32)
         self._sim = None
+        self._render_next_step = True
         self._mapper: ActionMapper | None = None
         self._history: deque = deque(maxlen=HISTORY)
         self._frames: dict[str, np.ndarray] = {}
@@ -116,6 +117,7 @@ class RobosuiteDexEnv(gym.Env):
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
+        self._render_next_step = True
         self.sim.reset(seed)
         self._seed = seed
         self._episode_steps = []
@@ -123,8 +125,7 @@ class RobosuiteDexEnv(gym.Env):
         self._steps = 0
         self._clipped_total = 0
         self._history.clear()
-        raw = self.sim.observations()
-        obs = self._observation(raw, reset=True)
+        obs = self._observation(reset=True)
         # The episode's initial condition, before any action: what a controlled comparison holds fixed.
         self._initial = {
             "state": [round(float(x), 6) for x in obs["agent_pos"]],
@@ -141,14 +142,15 @@ class RobosuiteDexEnv(gym.Env):
         vec[slice(*sim.split["right"])] = mapped.arm
         vec[slice(*sim.split["right_gripper"])] = mapped.hand
         self.last_robosuite_action = vec  # what env.step received: the recorders store it
-        raw = sim.step(vec)
+        sim.step(vec)
         self._steps += 1
         self._clipped_total += mapped.clipped
 
         success = sim.is_success()
         distance = sim.reach_distance()
         funnel = self.funnel.update(distance < REACH_TOLERANCE_M, sim.is_grasping(), success)
-        obs = self._observation(raw)
+        obs = self._observation(render=self._render_next_step)
+        self._render_next_step = True  # a skip is asked for one step at a time
         # A success during a grasp still being counted keeps the episode going until the hold is decided
         # (held for grasp_hold_steps, or let go), so the funnel's grasp event is never cut off by the end.
         hold_pending = funnel["grasp"] and not funnel["grasp_held"]
@@ -189,13 +191,22 @@ class RobosuiteDexEnv(gym.Env):
             )
         return obs, float(success), terminated, truncated, info
 
+    def skip_next_render(self) -> None:
+        """The next `step()` renders no camera and repeats the last frames in `pixels`.
+
+        For evaluation loops that know the policy will not read that observation's images (a chunking
+        policy between model calls): rendering is most of a CPU control step. Everything else in the
+        observation and `info` stays exact.
+        """
+        self._render_next_step = False
+
     def pop_finished_episodes(self) -> list[dict]:
         """Per-step records (reach distance, contacts, grasp, EEF position, ...) of the episodes finished
         since the last call, with their seed and funnel events. Survives gymnasium's autoreset."""
         finished, self._finished = self._finished, []
         return finished
 
-    def _observation(self, raw: dict, reset: bool = False) -> dict:
+    def _observation(self, reset: bool = False, render: bool = True) -> dict:
         state = self.sim.state()
         hand = state[6:12]
         if reset:
@@ -204,10 +215,10 @@ class RobosuiteDexEnv(gym.Env):
             self._history.append(hand)
         obs = {"agent_pos": state, HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32)}
         if self.cameras:
-            # robosuite renders OpenGL-style, bottom row first: flip to upright
-            self._frames = {
-                role: np.ascontiguousarray(raw[f"{cam}_image"][::-1]) for role, cam in self.cameras.items()
-            }
+            if render or reset:
+                self._frames = {
+                    role: self.sim.render_camera(cam, self.image_size) for role, cam in self.cameras.items()
+                }
             obs["pixels"] = dict(self._frames)
         return obs
 
