@@ -102,13 +102,15 @@ QUICK = Scale(
 )
 FULL = Scale(
     demos=30,
-    train_steps_stage1=1500,
-    train_steps_stage2=1000,
+    train_steps_stage1=2000,
+    train_steps_stage2=700,
     batch_size=32,
     eval_episodes=20,
     eval_episode_length=None,
 )
-"""Measured on the 2-core CPU: 30 demos and 1500 + 1000 updates lifted the cube on 7 of 10 unseen seeds."""
+"""The updates go where the loss still falls: with 1500 + 1000, the Stage-1 loss was still dropping at the
+end (67.9 -> 60.9 over the last 250 updates) while the Stage-2 loss had flattened by ~700 (0.13 -> 0.11);
+that run lifted the cube in 5 of 20 unseen episodes (reach 13, grasp 11)."""
 
 
 def scale(quick: bool) -> Scale:
