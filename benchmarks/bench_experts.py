@@ -3,9 +3,10 @@
 Run: .venv/bin/python benchmarks/bench_experts.py [--cases Lift/fdh6,Stack/fdh6] [--skip-workers]
      -> benchmarks/results/experts.json (cases measured in this run replace their old entries)
 
-Success is robosuite's `_check_success` at the end of each episode, over seeds 0-49. Demos per minute are
-wall-clock rates of `collect` (env build included) writing successful demos, with 1 and 2 worker processes;
-the load average before each measurement is stored beside it (the machine has 2 cores).
+Success is robosuite's `_check_success` at the end of each episode, over seeds 0-49. Collection rates are
+wall-clock rates of `collect` (env build included) over 10 seeds with 1 and 2 worker processes: attempts
+per minute, and demos per minute = attempts per minute x success rate; the load average before each
+measurement is stored beside it (the machine has 2 cores).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from lerobot_index.experts.collect import collect
 from lerobot_index.experts.episodes import EXPERTS, make_expert_env, run_expert_episode
 
 SEEDS = 50
-WORKER_DEMOS = 10
+WORKER_ATTEMPTS = 10
 OUT = Path(__file__).parent / "results" / "experts.json"
 CASES = [f"{task}/fdh6" for task in EXPERTS] + ["Lift/inspire"]
 
@@ -46,13 +47,31 @@ def success_over_seeds(task: str, hand: str) -> dict:
     }
 
 
-def demos_per_minute(task: str, hand: str, workers: int) -> dict:
+def demos_per_minute(task: str, hand: str, workers: int, success_rate: float) -> dict:
+    """`collect` over a fixed number of seeds (WORKER_ATTEMPTS): attempts per minute is what the workers
+    change; demos per minute = attempts per minute x the 50-seed success rate (a 6 % task would need ~170
+    attempts for 10 demos). The demos this collect kept are stored too."""
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        collect(task, hand, WORKER_DEMOS, Path(tmp) / "demo.hdf5", workers=workers, progress=False)
-        rate = 60 * WORKER_DEMOS / (time.perf_counter() - start)
-    return {"demos_per_minute": round(rate, 1), "demos": WORKER_DEMOS, "load_average_before": round(load, 2)}
+        summary = collect(
+            task,
+            hand,
+            WORKER_ATTEMPTS,
+            Path(tmp) / "demo.hdf5",
+            workers=workers,
+            max_attempts=WORKER_ATTEMPTS,
+            progress=False,
+        )
+        minutes = (time.perf_counter() - start) / 60
+    attempts_per_minute = summary["attempted"] / minutes
+    return {
+        "attempts": summary["attempted"],
+        "demos_kept": summary["demos"],
+        "attempts_per_minute": round(attempts_per_minute, 2),
+        "demos_per_minute": round(attempts_per_minute * success_rate, 2),
+        "load_average_before": round(load, 2),
+    }
 
 
 def main() -> None:
@@ -68,7 +87,8 @@ def main() -> None:
         task, hand = case.split("/")
         entry = success_over_seeds(task, hand)
         if not args.skip_workers:
-            entry["collect"] = {str(w): demos_per_minute(task, hand, w) for w in (1, 2)}
+            rate = entry["success_rate"]
+            entry["collect"] = {str(w): demos_per_minute(task, hand, w, rate) for w in (1, 2)}
         cases[case] = entry
         print(case, entry, flush=True)
         OUT.parent.mkdir(parents=True, exist_ok=True)

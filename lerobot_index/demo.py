@@ -102,15 +102,16 @@ QUICK = Scale(
 )
 FULL = Scale(
     demos=30,
-    train_steps_stage1=2000,
-    train_steps_stage2=700,
+    train_steps_stage1=1500,
+    train_steps_stage2=1000,
     batch_size=32,
     eval_episodes=20,
     eval_episode_length=None,
 )
-"""The updates go where the loss still falls: with 1500 + 1000, the Stage-1 loss was still dropping at the
-end (67.9 -> 60.9 over the last 250 updates) while the Stage-2 loss had flattened by ~700 (0.13 -> 0.11);
-that run lifted the cube in 5 of 20 unseen episodes (reach 13, grasp 11)."""
+"""Measured on the 2-core CPU (20 unseen Lift episodes, one run each): with the current scripted demos
+1500 + 1000 updates lifted the cube 6 and 5 times (reach 13 both); 2000 + 700 (Stage 1 longer, where its
+training loss still fell) only once (reach 5): over-fitting the 30 demos or run-to-run variance, not
+separated yet."""
 
 
 def scale(quick: bool) -> Scale:
