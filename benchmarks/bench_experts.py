@@ -78,6 +78,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated TASK/HAND")
     parser.add_argument("--skip-workers", action="store_true", help="success rates only")
+    parser.add_argument(
+        "--rates-only", action="store_true", help="collection rates only, with the stored success rates"
+    )
     args = parser.parse_args()
     results = json.loads(OUT.read_text()) if OUT.exists() else {}
     results.update(machine=platform.processor() or platform.machine(), cpus=os.cpu_count(), control_freq=30)
@@ -85,7 +88,7 @@ def main() -> None:
     cases = results.setdefault("cases", {})
     for case in args.cases.split(","):
         task, hand = case.split("/")
-        entry = success_over_seeds(task, hand)
+        entry = cases[case] if args.rates_only else success_over_seeds(task, hand)
         if not args.skip_workers:
             rate = entry["success_rate"]
             entry["collect"] = {str(w): demos_per_minute(task, hand, w, rate) for w in (1, 2)}
