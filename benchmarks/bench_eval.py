@@ -25,13 +25,13 @@ import bench_policy  # its `build` makes the same preset policies
 
 OUT = Path(__file__).parent / "results" / "eval.json"
 IMAGE = 64
+bench_policy.IMAGE = IMAGE  # its feature builder reads the camera size from there
 POLICIES = {"index": "index_ddpm100", "act": "act", "diffusion": "diffusion"}
 
 
 def save_checkpoint(name: str, directory: Path) -> Path:
     from lerobot.policies.factory import make_pre_post_processors
 
-    bench_policy.IMAGE = IMAGE
     policy, _ = bench_policy.build(name)
     pre, post = make_pre_post_processors(policy.config, dataset_stats=None)
     for part in (policy, pre, post):
