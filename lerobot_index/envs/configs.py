@@ -39,7 +39,11 @@ class RobosuiteDexEnvConfig(EnvConfig):
     wrist_camera: str = DEFAULT_CAMERAS["wrist"]
     """robosuite camera behind `observation.images.wrist`."""
     fast_render: bool = True
-    """Render without shadows, reflections and skybox: 2x faster on CPU (converters render the same way)."""
+    """Render without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU (converters
+    render the same way, so dataset and eval frames match)."""
+    ready_hand: bool = True
+    """Start every episode with the hand pre-shaped (fingers open, thumb opposed under the palm), as the
+    scripted demonstrations do; False = the hand model's open pose."""
     terminate_on_success: bool = True
     """End the episode at the first step the task succeeds."""
     grasp_hold_steps: int = 30
@@ -87,6 +91,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "global_camera": self.global_camera,
             "wrist_camera": self.wrist_camera,
             "fast_render": self.fast_render,
+            "ready_hand": self.ready_hand,
             "terminate_on_success": self.terminate_on_success,
             "grasp_hold_steps": self.grasp_hold_steps,
             "torso_yaw": self.torso_yaw,

@@ -47,6 +47,16 @@ RIGHT_ARM_JOINTS = tuple(
 RIGHT_ARM_READY = (-0.463, -0.217, -0.022, -1.62, 1.55, -0.345, 0.771)
 """Right-arm reset pose under the leaned torso (rad), measured: palm down, fingers forward, the grip site
 about 12 cm above the table in front of the robot; robosuite adds its init noise on top."""
+READY_HAND = np.array([-1.0, -1.0, -1.0, -1.0, 0.95, 1.0])
+"""robosuite hand action of the reset pre-shape: fingers open, thumb turned to oppose and bent under the palm.
+
+The low-gain thumb takes ~36 control steps to get there from the model's open hand, so an episode that
+started open spent its first second hovering while the thumb turned (the experts wait for it: descending
+with the thumb still out drives its tip onto the object). Starting shaped, as a person's hand is before a
+reach, removes that pause from every demonstration and rollout."""
+READY_HAND_STEPS = 40
+"""Control steps of the one simulation that measures the ready configuration (arm and torso held): every
+hand joint is then within 0.05 rad of where it rests after 70 (measured)."""
 PALM_DOWN = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 """Reference EEF orientation in the base frame: palm down (grip-site z = -z), fingers forward (+x).
 
@@ -79,8 +89,12 @@ class SimConfig:
     model_seed: int | None = 0
     """robosuite's env seed at construction, where it draws e.g. the Lift cube's size: fixed, so every env
     instance builds the same scene (episodes are reseeded at each reset)."""
+    ready_hand: bool = True
+    """Reset with the hand in `READY_HAND` (a configuration simulated once per env, then written at every
+    reset); False = the hand model's open pose."""
     fast_render: bool = True
-    """Turn off shadows, reflections and the skybox offscreen: ~2x faster renders on CPU, same scene."""
+    """Render offscreen without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU, same
+    scene (edges aliased)."""
     torso_yaw: float | None = None
     """None = the task's default."""
     torso_pitch: float | None = None
@@ -135,6 +149,7 @@ class DexSim:
         self.env_kwargs = robosuite_make_kwargs(config)
         self.controller_config = self.env_kwargs["controller_configs"]
         self.env = suite.make(self.task.name, **self.env_kwargs)
+        self._ready_hand_qpos: np.ndarray | None = None
         self._bind()
         self._set_reset_pose()
 
@@ -172,6 +187,13 @@ class DexSim:
             [model.jnt_qposadr[model.joint_name2id(self.prefix + j)] for j in self.hand.joint_names]
         )
         self.torso_qpos_adr = np.array([model.jnt_qposadr[model.joint_name2id(j)] for j in TORSO_JOINTS])
+        self._hand_all_qpos_adr = np.array(
+            [
+                model.jnt_qposadr[j]
+                for j in range(model.njnt)
+                if (model.joint_id2name(j) or "").startswith(self.prefix)
+            ]
+        )
         self.tip_body_ids = np.array(
             [model.body_name2id(self.prefix + b) for b in self.hand.fingertip_frames]
         )
@@ -220,16 +242,41 @@ class DexSim:
         self.robot.init_qpos = init
 
     def reset(self, seed: int | None) -> None:
-        """robosuite's reset (object placement, init noise) from the leaned reset pose."""
+        """robosuite's reset (object placement, init noise) from the leaned reset pose, hand ready if set."""
+        if self.config.ready_hand and self._ready_hand_qpos is None:
+            self._ready_hand_qpos = self._settle_ready_hand()
         if seed is not None:
             # robosuite's samplers hold a reference to env.rng: reseed it in place so they follow.
             self.env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
         self.env.reset()
         self._bind()
         self.apply_fast_render()
+        if self.config.ready_hand:
+            # Written, not simulated: the state stays a rest state (zero velocities and solver warm start)
+            # that robosuite's playback, which restores states[0] after its own reset, reproduces exactly.
+            self.env.sim.data.qpos[self._hand_all_qpos_adr] = self._ready_hand_qpos
+            self.env.sim.forward()
+
+    def _settle_ready_hand(self) -> np.ndarray:
+        """Configuration of all the hand's joints (passive ones included) held in `READY_HAND`, measured once
+        by simulation from a fixed reset so every env instance starts every episode alike."""
+        self.env.rng.bit_generator.state = np.random.default_rng(0).bit_generator.state
+        self.env.reset()
+        self._bind()
+        lo, hi = self.split["right_gripper"]
+        for _ in range(READY_HAND_STEPS):
+            vec = self.hold_vector()  # arm: zero OSC delta; torso held
+            vec[lo:hi] = READY_HAND
+            self.env.step(vec)
+        return self.env.sim.data.qpos[self._hand_all_qpos_adr].copy()
 
     def apply_fast_render(self) -> None:
-        """Shadows, reflections and skybox off in the offscreen scene (if one exists)."""
+        """Shadows, reflections, skybox and multisampling off in the offscreen renderer (if one exists).
+
+        Measured with Mesa llvmpipe (two 64² cameras): robosuite's defaults ~190 ms a frame, these flags
+        ~80 ms, of which nearly all is the visual meshes' vertex work. Multisampling (MuJoCo's default 4x)
+        costs more than the rest: llvmpipe resolves the whole 640x480 multisample buffer on every read.
+        """
         ctx = getattr(self.env.sim, "_render_context_offscreen", None)
         if ctx is None or (self.config is not None and not self.config.fast_render):
             return
@@ -241,6 +288,11 @@ class DexSim:
             mujoco.mjtRndFlag.mjRND_SKYBOX,
         ):
             ctx.scn.flags[flag] = 0
+        if ctx.con.offSamples != 0:
+            # The sample count is fixed when the GL buffers are made: remake them once without samples.
+            ctx.model.vis.quality.offsamples = 0
+            ctx.con.free()
+            ctx._set_mujoco_context_and_buffers()
 
     def render_camera(self, camera: str, size: int) -> np.ndarray:
         """Upright HWC uint8 image of `camera` in the current state (MuJoCo renders bottom row first)."""

@@ -41,6 +41,7 @@ class RobosuiteDexEnv(gym.Env):
         wrist_camera: str | None = DEFAULT_CAMERAS["wrist"],
         use_cameras: bool = True,
         fast_render: bool = True,
+        ready_hand: bool = True,
         terminate_on_success: bool = True,
         grasp_hold_steps: int = GRASP_HOLD_STEPS,
         torso_yaw: float | None = None,
@@ -55,6 +56,7 @@ class RobosuiteDexEnv(gym.Env):
         cameras = {"global": global_camera, "wrist": wrist_camera}
         self.cameras = {role: cam for role, cam in cameras.items() if cam} if use_cameras else {}
         self.fast_render = fast_render
+        self.ready_hand = ready_hand
         self.terminate_on_success = terminate_on_success
         self.torso = (torso_yaw, torso_pitch)
         self.render_mode = render_mode
@@ -100,6 +102,7 @@ class RobosuiteDexEnv(gym.Env):
                     cameras=tuple(self.cameras.items()),
                     image_size=self.image_size,
                     fast_render=self.fast_render,
+                    ready_hand=self.ready_hand,
                     torso_yaw=self.torso[0],
                     torso_pitch=self.torso[1],
                 )

@@ -129,3 +129,42 @@ def test_every_task_and_hand_resets_and_steps_with_rendering(task, hand):
         assert env.task_description == TASKS[task].instruction
     finally:
         env.close()
+
+
+@pytest.mark.slow
+def test_fast_render_draws_the_same_scene_without_multisampling():
+    frames, samples = {}, {}
+    for fast in (True, False):
+        env = RobosuiteDexEnv(task="Lift", image_size=64, episode_length=3, fast_render=fast)
+        try:
+            obs, _ = env.reset(seed=3)
+            env.reset(seed=3)  # a second reset keeps the settings
+            frames[fast] = obs["pixels"]["global"].astype(np.float64)
+            samples[fast] = env.sim.env.sim._render_context_offscreen.con.offSamples
+        finally:
+            env.close()
+    assert samples == {True: 0, False: 4}
+    # Same objects in the same places: the frames differ by shading (no shadows, aliased edges), not content.
+    assert np.corrcoef(frames[True].ravel(), frames[False].ravel())[0, 1] > 0.95
+
+
+def test_every_episode_starts_with_the_same_ready_hand_at_rest(env):
+    starts = []
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        data = env.sim.env.sim.data
+        assert np.abs(data.qvel).max() == 0.0  # a rest state, as robosuite's playback restores it
+        starts.append(env.sim.hand_qpos())
+    np.testing.assert_array_equal(starts[0], starts[1])
+    lo, hi = env.sim.hand.joint_limits.T
+    thumb_rotation = (starts[0][5] - lo[5]) / (hi[5] - lo[5])
+    assert thumb_rotation > 0.9 and np.all(starts[0][:4] < 0.2)  # thumb opposed, fingers open
+
+
+def test_ready_hand_off_starts_with_the_model_s_open_hand():
+    env = RobosuiteDexEnv(task="Lift", use_cameras=False, episode_length=3, ready_hand=False)
+    try:
+        env.reset(seed=0)
+        assert np.abs(env.sim.hand_qpos()).max() < 0.05
+    finally:
+        env.close()
