@@ -273,9 +273,9 @@ class DexSim:
     def apply_fast_render(self) -> None:
         """Shadows, reflections, skybox and multisampling off in the offscreen renderer (if one exists).
 
-        Measured with Mesa llvmpipe (two 64² cameras): robosuite's defaults ~190 ms a frame, these flags
-        ~80 ms, of which nearly all is the visual meshes' vertex work. Multisampling (MuJoCo's default 4x)
-        costs more than the rest: llvmpipe resolves the whole 640x480 multisample buffer on every read.
+        Measured with Mesa llvmpipe (two 64² cameras): robosuite's defaults 190-260 ms a frame, the first
+        three flags ~137 ms, all four ~80 ms, nearly all of it the visual meshes' vertex work. MuJoCo's
+        default 4x multisampling costs ~55 ms whatever the buffer size (measured with 64² and 640x480).
         """
         ctx = getattr(self.env.sim, "_render_context_offscreen", None)
         if ctx is None or (self.config is not None and not self.config.fast_render):
