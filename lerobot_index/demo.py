@@ -111,8 +111,9 @@ FULL = Scale(
 """Measured on the 2-core CPU (20 unseen Lift episodes, one run each): with demos that waited ~30 frames for
 the hand's pre-shape, 1500 + 1000 updates lifted the cube 6 and 5 times (reach 13 both) and 2000 + 700
 once; with the ready-hand demos (no wait, 96 frames on average) 1500 + 1000 lifted it once (reach 3,
-the fingers closing ~10 steps early, 2-4 cm short of the grasp point). Earlier demos without the wait
-gave 13. Run-to-run variance is large and not separated from the data's effect yet."""
+the fingers closing ~10 steps early, 2-4 cm short of the grasp point), while the same commit with the
+env's `ready_hand=False` (waiting demos) lifted it 7 times. Earlier demos without the wait gave 13. One run
+per setting: run-to-run variance is not separated from the data's effect yet."""
 
 
 def scale(quick: bool) -> Scale:
