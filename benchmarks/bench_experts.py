@@ -1,7 +1,9 @@
 """Scripted expert success rates over 50 seeds and demonstrations per minute with 1 and 2 workers.
 
 Run: .venv/bin/python benchmarks/bench_experts.py [--cases Lift/fdh6,Stack/fdh6] [--skip-workers]
-     -> benchmarks/results/experts.json (cases measured in this run replace their old entries)
+     [--ready-hand]
+     -> benchmarks/results/experts.json (cases measured in this run replace their old entries; with
+     --ready-hand, under `cases_ready_hand`)
 
 Success is robosuite's `_check_success` at the end of each episode, over seeds 0-49. Collection rates are
 wall-clock rates of `collect` (env build included) over 10 seeds with 1 and 2 worker processes: attempts
@@ -28,8 +30,8 @@ OUT = Path(__file__).parent / "results" / "experts.json"
 CASES = [f"{task}/fdh6" for task in EXPERTS] + ["Lift/inspire"]
 
 
-def success_over_seeds(task: str, hand: str) -> dict:
-    env = make_expert_env(task, hand)
+def success_over_seeds(task: str, hand: str, ready_hand: bool) -> dict:
+    env = make_expert_env(task, hand, ready_hand=ready_hand)
     load = os.getloadavg()[0]
     start = time.perf_counter()
     outcomes = [run_expert_episode(env, seed) for seed in range(SEEDS)]
@@ -47,7 +49,7 @@ def success_over_seeds(task: str, hand: str) -> dict:
     }
 
 
-def demos_per_minute(task: str, hand: str, workers: int, success_rate: float) -> dict:
+def demos_per_minute(task: str, hand: str, workers: int, success_rate: float, ready_hand: bool) -> dict:
     """`collect` over a fixed number of seeds (WORKER_ATTEMPTS): attempts per minute is what the workers
     change; demos per minute = attempts per minute x the 50-seed success rate (a 6 % task would need ~170
     attempts for 10 demos). The demos this collect kept are stored too."""
@@ -62,6 +64,7 @@ def demos_per_minute(task: str, hand: str, workers: int, success_rate: float) ->
             workers=workers,
             max_attempts=WORKER_ATTEMPTS,
             progress=False,
+            ready_hand=ready_hand,
         )
         minutes = (time.perf_counter() - start) / 60
     attempts_per_minute = summary["attempted"] / minutes
@@ -79,19 +82,24 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated TASK/HAND")
     parser.add_argument("--skip-workers", action="store_true", help="success rates only")
     parser.add_argument(
+        "--ready-hand", action="store_true", help="episodes start with the hand pre-shaped (cases_ready_hand)"
+    )
+    parser.add_argument(
         "--rates-only", action="store_true", help="collection rates only, with the stored success rates"
     )
     args = parser.parse_args()
     results = json.loads(OUT.read_text()) if OUT.exists() else {}
     results.update(machine=platform.processor() or platform.machine(), cpus=os.cpu_count(), control_freq=30)
     results.pop("collect_lift_fdh6_30_demos_per_minute", None)  # superseded by the per-case rates
-    cases = results.setdefault("cases", {})
+    cases = results.setdefault("cases_ready_hand" if args.ready_hand else "cases", {})
     for case in args.cases.split(","):
         task, hand = case.split("/")
-        entry = cases[case] if args.rates_only else success_over_seeds(task, hand)
+        entry = cases[case] if args.rates_only else success_over_seeds(task, hand, args.ready_hand)
         if not args.skip_workers:
             rate = entry["success_rate"]
-            entry["collect"] = {str(w): demos_per_minute(task, hand, w, rate) for w in (1, 2)}
+            entry["collect"] = {
+                str(w): demos_per_minute(task, hand, w, rate, args.ready_hand) for w in (1, 2)
+            }
         cases[case] = entry
         print(case, entry, flush=True)
         OUT.parent.mkdir(parents=True, exist_ok=True)

@@ -41,9 +41,9 @@ class RobosuiteDexEnvConfig(EnvConfig):
     fast_render: bool = True
     """Render without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU (converters
     render the same way, so dataset and eval frames match)."""
-    ready_hand: bool = True
-    """Start every episode with the hand pre-shaped (fingers open, thumb opposed under the palm), as the
-    scripted demonstrations do; False = the hand model's open pose."""
+    ready_hand: bool = False
+    """Start every episode with the hand pre-shaped (fingers open, thumb opposed under the palm); False = the
+    hand model's open pose, as robosuite resets it. Evaluate with the setting the demonstrations had."""
     terminate_on_success: bool = True
     """End the episode at the first step the task succeeds."""
     grasp_hold_steps: int = 30

@@ -89,9 +89,9 @@ class SimConfig:
     model_seed: int | None = 0
     """robosuite's env seed at construction, where it draws e.g. the Lift cube's size: fixed, so every env
     instance builds the same scene (episodes are reseeded at each reset)."""
-    ready_hand: bool = True
+    ready_hand: bool = False
     """Reset with the hand in `READY_HAND` (a configuration simulated once per env, then written at every
-    reset); False = the hand model's open pose."""
+    reset); False = the hand model's open pose, as robosuite resets it."""
     fast_render: bool = True
     """Render offscreen without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU, same
     scene (edges aliased)."""

@@ -41,7 +41,7 @@ class RobosuiteDexEnv(gym.Env):
         wrist_camera: str | None = DEFAULT_CAMERAS["wrist"],
         use_cameras: bool = True,
         fast_render: bool = True,
-        ready_hand: bool = True,
+        ready_hand: bool = False,
         terminate_on_success: bool = True,
         grasp_hold_steps: int = GRASP_HOLD_STEPS,
         torso_yaw: float | None = None,

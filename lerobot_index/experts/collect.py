@@ -26,12 +26,12 @@ _WORKER_ENV = None
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def _init_worker(task: str, hand: str, control_freq: int) -> None:
+def _init_worker(task: str, hand: str, control_freq: int, ready_hand: bool) -> None:
     import torch
 
     torch.set_num_threads(1)  # processes share the cores
     global _WORKER_ENV
-    _WORKER_ENV = make_expert_env(task, hand, control_freq)
+    _WORKER_ENV = make_expert_env(task, hand, control_freq, ready_hand)
 
 
 def _run_seed(seed: int) -> EpisodeRecording:
@@ -64,12 +64,16 @@ def collect(
     control_freq: int = 30,
     max_attempts: int | None = None,
     progress: bool = True,
+    ready_hand: bool = False,
 ) -> dict:
-    """Collect until `out` holds `episodes` successful demos; returns the summary (also in the file)."""
-    env = make_expert_env(task, hand, control_freq)  # the simulator itself is built on first use
+    """Collect until `out` holds `episodes` successful demos; returns the summary (also in the file).
+
+    `ready_hand`: start each episode with the hand pre-shaped (the env's `ready_hand`): better experts, no
+    pre-shape wait in the data; a policy trained on them must be evaluated with `--env.ready_hand=true`."""
+    env = make_expert_env(task, hand, control_freq, ready_hand)  # the simulator is built on first use
     max_attempts = max_attempts or 3 * episodes
     kwargs = robosuite_make_kwargs(SimConfig(task=task, hand=hand, control_freq=control_freq))
-    with DemoFile(out, env.task_spec.name, kwargs) as demos:
+    with DemoFile(out, env.task_spec.name, kwargs, ready_hand) as demos:
         done_seeds = demos.attempted_seeds
         todo = (s for s in range(seed, seed + 100 * max_attempts) if s not in done_seeds)
         budget = max_attempts - len(done_seeds)
@@ -93,7 +97,7 @@ def collect(
             env.close()
             ctx = multiprocessing.get_context("spawn")
             pool = ProcessPoolExecutor(
-                workers, ctx, initializer=_init_worker, initargs=(task, hand, control_freq)
+                workers, ctx, initializer=_init_worker, initargs=(task, hand, control_freq, ready_hand)
             )
             with _single_threaded_children(), pool:
                 pending = []
@@ -117,6 +121,7 @@ def collect(
             "demos": demos.num_demos,
             "attempted": len(demos.attempted_seeds),
             "success_rate": demos.success_rate,
+            "ready_hand": ready_hand,
             "file": str(Path(out)),
         }
     env.close()

@@ -47,7 +47,7 @@ def env_info_json(env_name: str, env_kwargs: dict) -> str:
 class DemoFile:
     """An open robosuite demo file that episodes are appended to."""
 
-    def __init__(self, path: str | Path, env_name: str, env_kwargs: dict):
+    def __init__(self, path: str | Path, env_name: str, env_kwargs: dict, ready_hand: bool = False):
         import robosuite
 
         self.path = Path(path)
@@ -58,6 +58,11 @@ class DemoFile:
         if "env" in data.attrs:
             if data.attrs["env"] != env_name or json.loads(data.attrs["env_info"]) != json.loads(info):
                 raise ValueError(f"{self.path}: holds demos of another env configuration; use a new file")
+            # the wrapper's reset, not robosuite's kwargs: demos of both starts must not share a file
+            if bool(data.attrs.get("index_ready_hand", False)) != ready_hand:
+                raise ValueError(
+                    f"{self.path}: its demos start with ready_hand={not ready_hand}; use a new file"
+                )
         else:
             now = datetime.datetime.now()
             data.attrs["date"] = f"{now.month}-{now.day}-{now.year}"
@@ -67,6 +72,7 @@ class DemoFile:
             data.attrs["env_info"] = info
             data.attrs["index_attempted_seeds"] = np.zeros(0, dtype=np.int64)
             data.attrs["index_successes"] = 0
+            data.attrs["index_ready_hand"] = ready_hand
         self.data = data
         self._drop_incomplete()
 

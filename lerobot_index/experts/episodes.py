@@ -41,7 +41,9 @@ class EpisodeRecording:
         return len(self.actions)
 
 
-def make_expert_env(task: str, hand: str = "fdh6", control_freq: int = 30) -> RobosuiteDexEnv:
+def make_expert_env(
+    task: str, hand: str = "fdh6", control_freq: int = 30, ready_hand: bool = False
+) -> RobosuiteDexEnv:
     if task not in EXPERTS:
         raise ValueError(f"no scripted expert for task {task!r}; available: {', '.join(EXPERTS)}")
     return RobosuiteDexEnv(
@@ -51,6 +53,7 @@ def make_expert_env(task: str, hand: str = "fdh6", control_freq: int = 30) -> Ro
         control_freq=control_freq,
         episode_length=10_000,
         terminate_on_success=False,
+        ready_hand=ready_hand,
     )
 
 

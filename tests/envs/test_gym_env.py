@@ -148,23 +148,23 @@ def test_fast_render_draws_the_same_scene_without_multisampling():
     assert np.corrcoef(frames[True].ravel(), frames[False].ravel())[0, 1] > 0.95
 
 
-def test_every_episode_starts_with_the_same_ready_hand_at_rest(env):
-    starts = []
-    for seed in (0, 1):
-        env.reset(seed=seed)
-        data = env.sim.env.sim.data
-        assert np.abs(data.qvel).max() == 0.0  # a rest state, as robosuite's playback restores it
-        starts.append(env.sim.hand_qpos())
+def test_with_ready_hand_every_episode_starts_with_the_same_pre_shape_at_rest():
+    env = RobosuiteDexEnv(task="Lift", use_cameras=False, episode_length=3, ready_hand=True)
+    try:
+        starts = []
+        for seed in (0, 1):
+            env.reset(seed=seed)
+            data = env.sim.env.sim.data
+            assert np.abs(data.qvel).max() == 0.0  # a rest state, as robosuite's playback restores it
+            starts.append(env.sim.hand_qpos())
+    finally:
+        env.close()
     np.testing.assert_array_equal(starts[0], starts[1])
     lo, hi = env.sim.hand.joint_limits.T
     thumb_rotation = (starts[0][5] - lo[5]) / (hi[5] - lo[5])
     assert thumb_rotation > 0.9 and np.all(starts[0][:4] < 0.2)  # thumb opposed, fingers open
 
 
-def test_ready_hand_off_starts_with_the_model_s_open_hand():
-    env = RobosuiteDexEnv(task="Lift", use_cameras=False, episode_length=3, ready_hand=False)
-    try:
-        env.reset(seed=0)
-        assert np.abs(env.sim.hand_qpos()).max() < 0.05
-    finally:
-        env.close()
+def test_by_default_episodes_start_with_the_model_s_open_hand(env):
+    env.reset(seed=0)
+    assert np.abs(env.sim.hand_qpos()).max() < 0.05

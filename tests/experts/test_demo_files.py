@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
+from lerobot_index.envs.gym_env import RobosuiteDexEnv
 from lerobot_index.experts.collect import collect
 from lerobot_index.experts.demo_hdf5 import COMPLETE_MARK
 from lerobot_index.experts.replay import env_from_file, replay_actions
@@ -74,6 +75,35 @@ def test_resuming_adds_only_new_seeds(lift_file, tmp_path):
         assert len(set(seeds)) == 3 and before <= set(seeds)
         attempted = set(f["data"].attrs["index_attempted_seeds"].tolist())
         assert set(seeds) <= attempted and f["data"].attrs["index_successes"] == 3
+
+
+def test_appending_demos_of_the_other_hand_start_is_refused(lift_file, tmp_path):
+    path = tmp_path / "lift.hdf5"
+    path.write_bytes(lift_file.read_bytes())
+    with pytest.raises(ValueError, match="ready_hand=False"):
+        collect("Lift", "fdh6", episodes=3, out=path, seed=0, progress=False, ready_hand=True)
+    with h5py.File(path) as f:
+        assert sorted(f["data"]) == ["demo_1", "demo_2"]  # nothing was added or lost
+
+
+def test_ready_hand_demos_start_from_the_ready_hand_reset_and_replay_to_success(tmp_path):
+    path = tmp_path / "ready.hdf5"
+    summary = collect("Lift", "fdh6", episodes=1, out=path, seed=0, progress=False, ready_hand=True)
+    assert summary["ready_hand"] and summary["demos"] == 1
+    with h5py.File(path) as f:
+        seed, first_state = int(f["data"]["demo_1"].attrs["index_seed"]), f["data"]["demo_1"]["states"][0]
+    ready = RobosuiteDexEnv(task="Lift", use_cameras=False, episode_length=3, ready_hand=True)
+    try:
+        ready.reset(seed=seed)
+        np.testing.assert_array_equal(first_state, ready.sim.env.sim.get_state().flatten())
+    finally:
+        ready.close()
+    with h5py.File(path) as f:
+        assert bool(f["data"].attrs["index_ready_hand"])
+        env = env_from_file(f)
+        errors, success = replay_actions(env, f["data"]["demo_1"])
+        env.close()
+    assert success and errors[0] == 0.0
 
 
 @pytest.mark.slow

@@ -4,8 +4,8 @@ The recipe is robosuite's `playback_demonstrations_from_hdf5.py`: a fresh env fr
 `reset_from_xml_string(model_file)`, `set_state_from_flattened(states[0])`, then the recorded actions
 open-loop.
 Open-loop replay drifts (MuJoCo's solver warm start is not part of the flattened state), most after
-releases, where a resting cube's small turns diverge: median configuration error (rad / m) measured 0.01
-(Lift, Inspire) and 0.014 (Stack; its max 0.06), so a median of 0.05 bounds the
+releases, where a resting cube's small turns diverge: median configuration error (rad / m) measured 0.013
+(Lift, Inspire) and 0.036 (Stack; its max 0.63 comes after the release), so a median of 0.05 bounds the
 typical drift while a demo replayed against the wrong model, first state or action mapping is off by far
 more and fails its task.
 """
@@ -20,12 +20,10 @@ MAX_QPOS_DRIFT = 0.1
 MEDIAN_QPOS_DRIFT = 0.05
 
 EXPERT_CASES = [
-    # Open-loop replay is chaotic where a grasp is marginal, so the seeds are measured ones (ready-hand
-    # experts): Inspire Lift demos of seeds 0-7 replay to success but for 0 and 5 (their drift grows to
-    # 0.4-0.8 as the cube slips); seed 6 has max drift 0.013. Stack demos of seeds 0-15 (2, 4, 8, 9, 10,
-    # 13, 14, 15 succeed) replay to success from seed 9 on (max drift 0.06-0.18); 2, 4 and 8 drop cubeA.
-    pytest.param(("Lift", "inspire", 6), id="lift-inspire"),
-    pytest.param(("Stack", "fdh6", 9), id="stack-fdh6", marks=pytest.mark.slow),
+    # Inspire from seed 5: of three Inspire demos tried, seed 0's replay dropped the cube (its marginal grasp
+    # amplifies the drift); seeds 2 and 5 replay to success with max drift 0.096 and 0.025.
+    pytest.param(("Lift", "inspire", 5), id="lift-inspire"),
+    pytest.param(("Stack", "fdh6", 4), id="stack-fdh6", marks=pytest.mark.slow),
 ]
 
 

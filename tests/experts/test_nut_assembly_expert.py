@@ -5,9 +5,8 @@ import pytest
 
 from tests.experts.demo_replay import collect_and_replay
 
-SUCCEEDING_SEED = 46
-"""A seed whose scripted episode puts the nut on the peg (measured with the ready-hand expert: 1 of seeds
-0-49 does, 46; with the open-hand start 5, 31 and 46 did)."""
+SUCCEEDING_SEED = 5
+"""A seed whose scripted episode puts the nut on the peg (measured: 3 of seeds 0-49 do, 5, 31 and 46)."""
 
 
 @pytest.fixture(scope="module")
@@ -26,11 +25,7 @@ def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bound
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="seed 46's replay, the only ready-hand Nut success of seeds 0-49, misses the peg: the tilted "
-    "handle pinch amplifies the replay's drift (the open-hand expert's seeds 5, 31 and 46 replayed)",
-)
 def test_a_scripted_nut_assembly_episode_replays_to_the_recorded_success(nut_replay):
+    # it did not before the replay set OSC's nullspace posture to the recording's (seeds 5, 31, 46)
     success = nut_replay.success
     assert success
