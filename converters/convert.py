@@ -68,6 +68,10 @@ class ConvertOptions:
     state is one control step, so another fps would misstate time."""
     image_size: int = 128
     """Rendered camera size (robosuite input); robomimic images are kept at their stored size."""
+    use_videos: bool = True
+    """Cameras as AV1 videos (LeRobot's default, small); False = PNG frames inside the parquet files: ~5x
+    larger, but a training sample loads without video decoding (measured ~7.6 ms -> see benchmarks), which
+    is what bounds a small model's training on a CPU."""
     cameras: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CAMERAS))
     """Contract camera role -> camera name in the recording (robosuite camera / robomimic `<name>_image`)."""
     hand: str | None = None
@@ -265,7 +269,7 @@ class Converter:
             "fps": int(fps),
             "hand": hand,
             "robot_type": self._embodiment(kept_sources[0], hand),
-            "features": contract_features(get_hand_model(hand), image_shapes),
+            "features": contract_features(get_hand_model(hand), image_shapes, self.opt.use_videos),
             "calibration": calibration.to_dict(),
             "episodes": [asdict(e) for e in planned],
             "problems": [p.to_dict() for p in self.problems],
@@ -589,6 +593,7 @@ def _options_fingerprint(opt: ConvertOptions) -> dict:
         "repo_id": opt.repo_id,
         "fps": opt.fps,
         "image_size": opt.image_size,
+        "use_videos": opt.use_videos,
         "cameras": opt.cameras,
         "hand": opt.hand,
         "task_text": opt.task_text,

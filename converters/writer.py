@@ -38,12 +38,14 @@ def hand_history(hand_q: np.ndarray, steps: int = HISTORY) -> np.ndarray:
     return np.concatenate([padded[i : i + len(hand_q)] for i in range(steps)], axis=1).astype(np.float32)
 
 
-def contract_features(hand: HandModel, image_shapes: dict[str, tuple[int, int, int]]) -> dict:
-    """The data contract's features (design §3), names with units."""
+def contract_features(
+    hand: HandModel, image_shapes: dict[str, tuple[int, int, int]], use_videos: bool = True
+) -> dict:
+    """The data contract's features (design §3), names with units; cameras as videos or as PNG frames."""
     joints = [f"{j}_rad" for j in hand.joint_names]
     features = {
         f"{IMAGE_PREFIX}{role}": {
-            "dtype": "video",
+            "dtype": "video" if use_videos else "image",
             "shape": tuple(shape),
             "names": ["height", "width", "channels"],
         }
@@ -90,7 +92,7 @@ def write_part(
         features=features,
         root=part_dir,
         robot_type=robot_type,
-        use_videos=True,
+        use_videos=any(f["dtype"] == "video" for f in features.values()),
         streaming_encoding=True,
         video_backend="pyav",  # torchcodec needs system FFmpeg; asking for it logs a traceback per part
         encoder_threads=1,
@@ -144,13 +146,22 @@ def part_done(part_dir: Path) -> dict | None:
 
 
 def merge_parts(parts: list[Path], repo_id: str, merged_root: Path) -> None:
-    """LeRobot's `aggregate_datasets` over the parts, in order, into a fresh `merged_root`."""
+    """LeRobot's `aggregate_datasets` over the parts, in order, into a fresh `merged_root`.
+
+    With PNG frames each part keeps its own parquet file: packing them into shards re-reads and re-embeds
+    the growing shard's images at every append (quadratic: 14 s for 3 episodes, measured)."""
     from lerobot.datasets.aggregate import aggregate_datasets
 
     if merged_root.exists():  # a merge that was interrupted: ours, redo it
         shutil.rmtree(merged_root)
+    features = json.loads((parts[0] / "meta" / "info.json").read_text())["features"]
+    has_images = any(f["dtype"] == "image" for f in features.values())
     aggregate_datasets(
-        repo_ids=[repo_id] * len(parts), aggr_repo_id=repo_id, roots=parts, aggr_root=merged_root
+        repo_ids=[repo_id] * len(parts),
+        aggr_repo_id=repo_id,
+        roots=parts,
+        aggr_root=merged_root,
+        concatenate_data=not has_images,
     )
 
 

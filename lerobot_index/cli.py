@@ -67,6 +67,7 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         root=Path(args.root),
         fps=args.fps,
         image_size=args.image_size,
+        use_videos=not args.no_videos,
         cameras=_parse_cameras(args.cameras),
         hand=args.hand,
         task_text=args.task_text,
@@ -202,7 +203,15 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_collect(args: argparse.Namespace) -> int:
     from lerobot_index.experts.collect import collect
 
-    summary = collect(args.task, args.hand, args.episodes, args.out, seed=args.seed, workers=args.workers)
+    summary = collect(
+        args.task,
+        args.hand,
+        args.episodes,
+        args.out,
+        seed=args.seed,
+        workers=args.workers,
+        ready_hand=args.ready_hand,
+    )
     print(json.dumps(summary, indent=2))
     return 0 if summary["demos"] >= args.episodes else 1
 
@@ -270,6 +279,11 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--out", required=True, help="demo.hdf5 path; an existing file is appended to (resume)")
     col.add_argument("--seed", type=int, default=0, help="first episode seed")
     col.add_argument("--workers", type=int, default=1, help="parallel processes")
+    col.add_argument(
+        "--ready-hand",
+        action="store_true",
+        help="start episodes with the hand pre-shaped (evaluate with --env.ready_hand=true)",
+    )
     col.set_defaults(func=_cmd_collect)
 
     conv = sub.add_parser(
@@ -283,6 +297,11 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--root", required=True, help="output dataset directory (never overwritten)")
     conv.add_argument("--fps", type=int, default=None, help="default: the recording's control rate")
     conv.add_argument("--image-size", type=int, default=128, help="rendered size (robosuite input)")
+    conv.add_argument(
+        "--no-videos",
+        action="store_true",
+        help="store camera frames as PNG in the parquet files (larger; no video decoding when training)",
+    )
     conv.add_argument(
         "--cameras",
         default="global=agentview,wrist=robot0_eye_in_right_hand",

@@ -134,6 +134,9 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
         repo_id=DEMO_REPO_ID,
         root=demo_dataset_root(stage_dir.parent),
         image_size=DEMO_IMAGE_SIZE,
+        # PNG frames, not videos: decoding two AV1 streams per sample took the training's data loader
+        # longer than the tiny model's update on two cores
+        use_videos=False,
         aperture="signed",
         workers=1 if quick else 2,
         resume=True,  # a rerun after an interruption continues it

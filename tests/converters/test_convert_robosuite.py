@@ -192,3 +192,19 @@ def test_camera_missing_from_the_recording_is_reported_with_the_available_ones(l
     result = convert([lift_demos], options(tmp_path / "nocam", episodes=[0], cameras={"global": "nope"}))
     (problem,) = result.skipped
     assert problem.field == "cameras" and "agentview" in problem.reason and result.episodes == 0
+
+
+def test_png_frame_conversion_holds_the_video_conversion_s_frames_up_to_codec_error(
+    converted, lift_demos, tmp_path
+):
+    result = convert([lift_demos], options(tmp_path / "png", use_videos=False))
+    assert result.exit_code == EXIT_OK and result.report["verification"]["ok"]
+    png, video = _load(result.root), _load(converted.root)
+    assert png.meta.video_keys == [] and png.meta.camera_keys == video.meta.camera_keys
+    assert len(png) == len(video)
+    for i in (0, len(png) // 2, len(png) - 1):
+        for key in video.meta.camera_keys:
+            # AV1 at crf 30 is lossy; the PNG frames are the renderer's exactly
+            error = (png[i][key] - video[i][key]).abs().mean()
+            assert error < 0.03, (i, key, float(error))
+    np.testing.assert_array_equal(_column(png, "action"), _column(video, "action"))
