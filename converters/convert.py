@@ -69,9 +69,9 @@ class ConvertOptions:
     image_size: int = 128
     """Rendered camera size (robosuite input); robomimic images are kept at their stored size."""
     use_videos: bool = True
-    """Cameras as AV1 videos (LeRobot's default, small); False = PNG frames inside the parquet files: ~5x
-    larger, but a training sample loads without video decoding (measured ~7.6 ms -> see benchmarks), which
-    is what bounds a small model's training on a CPU."""
+    """Cameras as AV1 videos (LeRobot's default, small); False = PNG frames inside the parquet files: 7.5x
+    the disk, but a training sample (two 64² cameras) loads in 1.4 ms instead of 7.1 ms of video decoding
+    (benchmarks/results/dataset_frames.json), which bounds a small model's training on a CPU."""
     cameras: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CAMERAS))
     """Contract camera role -> camera name in the recording (robosuite camera / robomimic `<name>_image`)."""
     hand: str | None = None

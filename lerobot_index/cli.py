@@ -194,6 +194,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             episode_length=args.episode_length,
             device=args.device,
             workers=args.workers,
+            env_overrides={"ready_hand": True} if args.ready_hand else {},
         )
     )
     print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
@@ -282,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument(
         "--ready-hand",
         action="store_true",
-        help="start episodes with the hand pre-shaped (evaluate with --env.ready_hand=true)",
+        help="start episodes with the hand pre-shaped (evaluate with eval --ready-hand)",
     )
     col.set_defaults(func=_cmd_collect)
 
@@ -342,6 +343,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
     ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
+    ev.add_argument(
+        "--ready-hand",
+        action="store_true",
+        help="episodes start with the hand pre-shaped (for policies trained on collect --ready-hand demos)",
+    )
     ev.set_defaults(func=_cmd_eval)
 
     fun = sub.add_parser("funnel", help="the paper's reach/grasp/task table from eval folders, with a plot")

@@ -108,12 +108,11 @@ FULL = Scale(
     eval_episodes=20,
     eval_episode_length=None,
 )
-"""Measured on the 2-core CPU (20 unseen Lift episodes, one run each): with demos that waited ~30 frames for
-the hand's pre-shape, 1500 + 1000 updates lifted the cube 6 and 5 times (reach 13 both) and 2000 + 700
-once; with the ready-hand demos (no wait, 96 frames on average) 1500 + 1000 lifted it once (reach 3,
-the fingers closing ~10 steps early, 2-4 cm short of the grasp point), while the same commit with the
-env's `ready_hand=False` (waiting demos) lifted it 7 times. Earlier demos without the wait gave 13. One run
-per setting: run-to-run variance is not separated from the data's effect yet."""
+"""Measured on the 2-core CPU (20 unseen Lift episodes): with the open-hand demos (they wait ~30 frames for
+the hand's pre-shape; 3656 frames) 1500 + 1000 updates lifted the cube 7 times in each of three runs (the
+same data and training seed; 25 min from a fresh clone) and 6 and 5 times with earlier versions of those
+demos, 2000 + 700 once; ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers
+closing ~10 steps early. Run-to-run variance over training seeds is not measured yet."""
 
 
 def scale(quick: bool) -> Scale:
