@@ -111,8 +111,9 @@ FULL = Scale(
 """Measured on the 2-core CPU (20 unseen Lift episodes): with the open-hand demos (they wait ~30 frames for
 the hand's pre-shape; 3656 frames) 1500 + 1000 updates lifted the cube 7 times in each of three runs (the
 same data and training seed; 25 min from a fresh clone) and 6 and 5 times with earlier versions of those
-demos, 2000 + 700 once; ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers
-closing ~10 steps early. Run-to-run variance over training seeds is not measured yet."""
+demos, 2000 + 700 once, and batch 16 with 3000 + 2000 updates (the same samples seen) twice (reach 4);
+ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers closing ~10 steps early.
+Run-to-run variance over training seeds is not measured yet."""
 
 
 def scale(quick: bool) -> Scale:
