@@ -6,7 +6,8 @@ import pytest
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 5
-"""A seed whose scripted episode puts the nut on the peg (measured: 3 of seeds 0-49 do, 5, 31 and 46)."""
+"""A seed whose scripted episode puts the nut on the peg (measured: 3 of seeds 0-49 do, 5, 26 and 46, as
+benchmarks/results/experts.json records; re-checked 26 succeeds, 31 fails)."""
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +27,6 @@ def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bound
 
 @pytest.mark.slow
 def test_a_scripted_nut_assembly_episode_replays_to_the_recorded_success(nut_replay):
-    # it did not before the replay set OSC's nullspace posture to the recording's (seeds 5, 31, 46)
+    # it did not before the replay set OSC's nullspace posture to the recording's
     success = nut_replay.success
     assert success
