@@ -149,7 +149,8 @@ def merge_parts(parts: list[Path], repo_id: str, merged_root: Path) -> None:
     """LeRobot's `aggregate_datasets` over the parts, in order, into a fresh `merged_root`.
 
     With PNG frames each part keeps its own parquet file: packing them into shards re-reads and re-embeds
-    the growing shard's images at every append (quadratic: 14 s for 3 episodes, measured)."""
+    the growing shard's images at every append, quadratic in the episodes (the demo's 30-episode conversion
+    took 309 s packed, 227 s unpacked)."""
     from lerobot.datasets.aggregate import aggregate_datasets
 
     if merged_root.exists():  # a merge that was interrupted: ours, redo it
