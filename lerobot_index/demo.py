@@ -113,7 +113,8 @@ the hand's pre-shape; 3656 frames) 1500 + 1000 updates lifted the cube 7 times i
 same data and training seed; 25 min from a fresh clone) and 6 and 5 times with earlier versions of those
 demos, 2000 + 700 once, and batch 16 with 3000 + 2000 updates (the same samples seen) twice (reach 4);
 ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers closing ~10 steps early.
-Run-to-run variance over training seeds is not measured yet."""
+Training seed 1 instead of 0 (same data, same budget) lifted it 0 times (reach 10, grasp 1): the spread
+over training seeds is wide."""
 
 
 def scale(quick: bool) -> Scale:
