@@ -69,7 +69,8 @@ def collect(
     """Collect until `out` holds `episodes` successful demos; returns the summary (also in the file).
 
     `ready_hand`: start each episode with the hand pre-shaped (the env's `ready_hand`): better experts, no
-    pre-shape wait in the data; a policy trained on them must be evaluated with `--env.ready_hand=true`."""
+    pre-shape wait in the data; a policy trained on them must be evaluated the same way (`lerobot-index eval
+    --ready-hand`, `lerobot-eval --env.ready_hand=true`)."""
     env = make_expert_env(task, hand, control_freq, ready_hand)  # the simulator is built on first use
     max_attempts = max_attempts or 3 * episodes
     kwargs = robosuite_make_kwargs(SimConfig(task=task, hand=hand, control_freq=control_freq))
