@@ -114,7 +114,9 @@ same data and training seed; 25 min from a fresh clone) and 6 and 5 times with e
 demos, 2000 + 700 once, and batch 16 with 3000 + 2000 updates (the same samples seen) twice (reach 4);
 ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers closing ~10 steps early.
 Training seed 1 instead of 0 (same data, same budget) lifted it 0 times (reach 10, grasp 1): the spread
-over training seeds is wide."""
+over training seeds is wide. The misses cluster at cubes placed at world x > 1.5 cm (`report/placements.png`),
+where the expert succeeds; learning rates 5e-4, ±4-pixel frame shifts and 60 demos (one seed each) gave
+5, 5 and 1 of 20 and did not close that gap (README, "Where it fails")."""
 
 
 def scale(quick: bool) -> Scale:
@@ -212,20 +214,24 @@ def _eval_stage(stage_dir: Path, quick: bool) -> dict:
 
 
 def _report_stage(stage_dir: Path, quick: bool) -> dict:
-    """Funnel table and plot, contact-aligned γ̂ traces, a rerun recording of a demonstration."""
+    """Funnel table and plot, contact-aligned γ̂ traces, outcomes by object placement, a rerun recording
+    of a demonstration."""
     from lerobot_index.analysis.contact_aligned import contact_aligned_report
     from lerobot_index.analysis.funnel_report import funnel_report
     from lerobot_index.analysis.gamma_traces import plot_gamma_traces
+    from lerobot_index.analysis.placements import plot_placement_outcomes
     from lerobot_index.analysis.viz import record_dataset_episode
 
     root = stage_dir.parent
     table = funnel_report({"InDex (tiny)": root / "eval"}, stage_dir)
     aligned = contact_aligned_report({"InDex (tiny)": root / "eval"}, stage_dir)
     plot_gamma_traces(root / "eval", stage_dir / "gamma_traces.png")
+    placements = plot_placement_outcomes(root / "eval", stage_dir / "placements.png")
     record_dataset_episode(DEMO_REPO_ID, demo_dataset_root(root), 0, stage_dir / "demo_episode_0.rrd")
     return {
         "funnel": table["InDex (tiny)"]["pooled"],
         "contact_aligned_rollouts": aligned["InDex (tiny)"]["rollouts"],
+        "outcomes_by_task": placements,
     }
 
 
@@ -283,6 +289,7 @@ def _write_markdown(output_dir: Path, report: dict) -> None:
         ("report/funnel.png", "reach / grasp / task funnel of the trained policy"),
         ("report/gamma_traces.png", "γ̂ of every evaluated rollout"),
         ("report/contact_aligned.png", "γ̂, hand closure and contacts aligned to first contact"),
+        ("report/placements.png", "each rollout's deepest funnel event at its object's initial position"),
     ]
     for rel, caption in artefacts:
         if (output_dir / rel).is_file():

@@ -36,6 +36,7 @@ def test_demo_quick_writes_every_artefact_of_the_report(demo_dir):
         "report/funnel.png",
         "report/gamma_traces.png",
         "report/contact_aligned.png",
+        "report/placements.png",
     ):
         image = matplotlib.image.imread(demo_dir / plot)
         assert image.shape[0] > 200 and image[..., :3].std() > 0.02, plot
@@ -47,6 +48,7 @@ def test_demo_quick_writes_every_artefact_of_the_report(demo_dir):
     for link in (
         "report/funnel.png",
         "report/contact_aligned.png",
+        "report/placements.png",
         "report/demo_episode_0.rrd",
         "eval/recordings/Lift/eval_episode_0.rrd",
         ".mp4",
@@ -61,8 +63,11 @@ def test_demo_quick_report_numbers_agree_with_the_per_episode_records(demo_dir):
     assert pooled["episodes"] == len(episodes)
     for event, key in (("reach", "reached"), ("grasp", "grasped"), ("task", "succeeded")):
         assert pooled[event] == sum(bool(e["funnel"][key]) for e in episodes)
-    summary = json.loads((demo_dir / "report.json").read_text())["stages"]["eval"]["summary"]
-    assert summary["Lift"]["counts"] == pooled
+    stages = json.loads((demo_dir / "report.json").read_text())["stages"]
+    assert stages["eval"]["summary"]["Lift"]["counts"] == pooled
+    outcomes = stages["report"]["summary"]["outcomes_by_task"]["Lift"]
+    assert sum(outcomes.values()) == len(episodes)
+    assert outcomes["task"] == pooled["task"]
 
 
 def test_demo_rerun_skips_finished_stages(demo_dir):
