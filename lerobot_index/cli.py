@@ -178,6 +178,17 @@ def _cmd_funnel(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_placements(args: argparse.Namespace) -> int:
+    from lerobot_index.analysis.placements import plot_placement_outcomes
+
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for task, counts in plot_placement_outcomes(Path(args.eval_dir), out).items():
+        print(f"{task}: " + ", ".join(f"{name} {n}" for name, n in counts.items()))
+    print(f"plot written to {out}")
+    return 0
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
@@ -354,6 +365,13 @@ def build_parser() -> argparse.ArgumentParser:
     fun.add_argument("evals", nargs="+", help="`lerobot-index eval` output folders, optionally NAME=FOLDER")
     fun.add_argument("--output-dir", default="outputs/funnel")
     fun.set_defaults(func=_cmd_funnel)
+
+    pl = sub.add_parser(
+        "placements", help="each rollout's deepest funnel event at its object's initial position, as a plot"
+    )
+    pl.add_argument("eval_dir", help="a `lerobot-index eval` output folder (its episodes.json)")
+    pl.add_argument("--out", default="outputs/placements.png")
+    pl.set_defaults(func=_cmd_placements)
 
     ca = sub.add_parser(
         "contact-aligned", help="γ̂, closure and contacts aligned to first contact, with a plot"

@@ -59,3 +59,13 @@ def test_placement_plot_is_decodable_and_its_counts_match_the_records(eval_dir, 
     image = matplotlib.image.imread(tmp_path / "placements.png")
     assert image.shape[1] > image.shape[0] > 300  # two task panels side by side
     assert image[..., :3].std() > 0.02
+
+
+def test_placements_cli_prints_the_counts_and_writes_the_plot(eval_dir, tmp_path, capsys):
+    from lerobot_index.cli import main
+
+    out = tmp_path / "plots" / "placements.png"
+    assert main(["placements", str(eval_dir), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "Lift: task 1, grasp 1, reach 1, none 1" in printed
+    assert out.stat().st_size > 10_000
