@@ -115,8 +115,8 @@ demos, 2000 + 700 once, and batch 16 with 3000 + 2000 updates (the same samples 
 ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers closing ~10 steps early.
 Training seed 1 instead of 0 (same data, same budget) lifted it 0 times (reach 10, grasp 1): the spread
 over training seeds is wide. The misses cluster at cubes placed at world x > 1.5 cm (`report/placements.png`),
-where the expert succeeds; learning rates 5e-4, ±4-pixel frame shifts (training seeds 0 and 1) and 60 demos
-gave 5, 5 and 2, and 1 of 20 and did not close that gap (README, "Where it fails")."""
+where the expert succeeds. Learning rates of 5e-4 (5 of 20), ±4-pixel frame shifts (5 and 2 of 20 with
+training seeds 0 and 1) and 60 demos (1 of 20) did not close that gap (README, "Where it fails")."""
 
 
 def scale(quick: bool) -> Scale:
