@@ -8,8 +8,9 @@ The plot shows this per task; the returned counts are the numbers behind it.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from lerobot_index.analysis.funnel_report import load_episodes
 
 OUTCOMES = ("task", "grasp", "reach", "none")
 """Deepest funnel event of a rollout, best first: success, a held grasp, a reach, nothing."""
@@ -31,9 +32,8 @@ def outcome(funnel: dict) -> str:
 def placement_outcomes(eval_dir: Path) -> dict[str, list[dict]]:
     """Per task: [{"seed", "x", "y", "outcome"}] from `eval_dir/episodes.json` (world-frame object
     position at reset, metres)."""
-    episodes = json.loads((Path(eval_dir) / "episodes.json").read_text())
     result: dict[str, list[dict]] = {}
-    for ep in episodes:
+    for ep in load_episodes(eval_dir):
         x, y = ep["initial"]["object_pos"][:2]
         point = {"seed": ep["seed"], "x": x, "y": y, "outcome": outcome(ep["funnel"])}
         result.setdefault(ep["task"], []).append(point)
