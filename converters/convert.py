@@ -45,10 +45,9 @@ from lerobot_index.converters.writer import (
 )
 from tqdm import tqdm
 
+from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS
 from lerobot_index.intent import IntentBounds, IntentCalibration, get_hand_model
 
-DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
-"""Camera roles of the contract -> robosuite camera names (as the `robosuite_dex` env renders them)."""
 STAGING_DIR = ".index_convert"
 REPORT_FILE = "meta/index_conversion_report.json"
 EXIT_OK, EXIT_SKIPPED, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 2, 3, 130
@@ -74,6 +73,11 @@ class ConvertOptions:
     (benchmarks/results/dataset_frames.json), which bounds a small model's training on a CPU."""
     cameras: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CAMERAS))
     """Contract camera role -> camera name in the recording (robosuite camera / robomimic `<name>_image`)."""
+    camera_fovy: dict[str, float | None] = field(default_factory=lambda: dict(DEFAULT_CAMERA_FOVY))
+    """Contract camera role -> vertical field of view (degrees) to render it with; a missing role or None =
+    the camera's own. The `robosuite_dex` env renders with the same defaults, so a policy trained on the
+    result is evaluated on the frames it was trained on. robosuite recordings only (robomimic images are
+    already rendered)."""
     hand: str | None = None
     """Hand model id; None = from the recording's gripper (FourierRightHand -> fdh6, InspireRightHand ->
     inspire)."""
@@ -120,14 +124,14 @@ class ConversionResult:
 _READERS: dict = {}
 
 
-def _reader(kind: str, source: SourceFile, hand: str, cameras: dict, image_size: int, hand_slice):
+def _reader(kind: str, source: SourceFile, hand: str, cameras: dict, fovy: dict, image_size: int, hand_slice):
     from lerobot_index.converters.robomimic_source import RobomimicReader
     from lerobot_index.converters.robosuite_replay import RobosuiteReplayer
 
     key = (str(source.path), kind)
     if key not in _READERS:
         if kind == ROBOSUITE:
-            _READERS[key] = RobosuiteReplayer(source, hand, cameras, image_size)
+            _READERS[key] = RobosuiteReplayer(source, hand, cameras, image_size, fovy)
         else:
             _READERS[key] = RobomimicReader(source, hand, cameras, hand_slice)
     return _READERS[key]
@@ -158,7 +162,15 @@ def convert_episode(job: dict, on_frame=None) -> dict:
     hand = get_hand_model(job["hand"])
     bounds = IntentBounds(*job["bounds"])
     try:
-        reader = _reader(ep.kind, source, job["hand"], job["cameras"], job["image_size"], job["hand_slice"])
+        reader = _reader(
+            ep.kind,
+            source,
+            job["hand"],
+            job["cameras"],
+            job["camera_fovy"],
+            job["image_size"],
+            job["hand_slice"],
+        )
         with h5py.File(ep.file, "r") as f:
             obs_state, action, frames = _episode_arrays(reader, ep.kind, f["data"][ep.demo])
             aperture = np.asarray(hand.aperture(action[:, 6:12].astype(np.float64), job["aperture"]))
@@ -229,7 +241,13 @@ class Converter:
             fps = fps or self._fps(source)
             kept_sources.append(source)
             reader = _reader(
-                source.kind, source, hand, self.opt.cameras, self.opt.image_size, self.opt.hand_action_slice
+                source.kind,
+                source,
+                hand,
+                self.opt.cameras,
+                self.opt.camera_fovy,
+                self.opt.image_size,
+                self.opt.hand_action_slice,
             )
             task = self._task(source)
             with h5py.File(source.path, "r") as f:
@@ -354,6 +372,7 @@ class Converter:
                     "hand": plan["hand"],
                     "bounds": (bounds.d_min, bounds.d_max),
                     "cameras": self.opt.cameras,
+                    "camera_fovy": self.opt.camera_fovy,
                     "image_size": self.opt.image_size,
                     "hand_slice": self.opt.hand_action_slice,
                     "aperture": self.opt.aperture,
@@ -595,6 +614,7 @@ def _options_fingerprint(opt: ConvertOptions) -> dict:
         "image_size": opt.image_size,
         "use_videos": opt.use_videos,
         "cameras": opt.cameras,
+        "camera_fovy": opt.camera_fovy,
         "hand": opt.hand,
         "task_text": opt.task_text,
         "aperture": opt.aperture,

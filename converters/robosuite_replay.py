@@ -66,12 +66,20 @@ class ActionLayout:
 class RobosuiteReplayer:
     """One rebuilt robosuite env for one recording file; replays its demos as contract frames."""
 
-    def __init__(self, source: SourceFile, hand: str, cameras: dict[str, str], image_size: int):
+    def __init__(
+        self,
+        source: SourceFile,
+        hand: str,
+        cameras: dict[str, str],
+        image_size: int,
+        camera_fovy: dict[str, float | None] | None = None,
+    ):
         import robosuite as suite
 
         self.source = source
         self.cameras = dict(cameras)
         self.image_size = image_size
+        self.camera_fovy = dict(camera_fovy or {})
         kwargs = {
             **source.env_kwargs,
             "has_renderer": False,
@@ -197,7 +205,10 @@ class RobosuiteReplayer:
         size = self.image_size
         for state in states:
             self._set(state)
-            yield {role: self.sim.render_camera(cam, size) for role, cam in self.cameras.items()}
+            yield {
+                role: self.sim.render_camera(cam, size, self.camera_fovy.get(role))
+                for role, cam in self.cameras.items()
+            }
 
     def close(self) -> None:
         self.env.close()

@@ -58,6 +58,19 @@ def _parse_cameras(text: str) -> dict[str, str]:
     return cameras
 
 
+def _parse_camera_fovy(text: str) -> dict[str, float | None]:
+    fovy = {}
+    for item in text.split(","):
+        role, sep, value = item.strip().partition("=")
+        try:
+            fovy[role] = None if value.lower() == "none" else float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not role:
+            raise SystemExit(f"--camera-fovy: {item!r} is not role=degrees or role=none (e.g. global=25)")
+    return fovy
+
+
 def _cmd_convert(args: argparse.Namespace) -> int:
     from lerobot_index.converters.convert import ConvertOptions, convert
     from lerobot_index.converters.sources import parse_episode_selection
@@ -69,6 +82,7 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         image_size=args.image_size,
         use_videos=not args.no_videos,
         cameras=_parse_cameras(args.cameras),
+        camera_fovy=_parse_camera_fovy(args.camera_fovy),
         hand=args.hand,
         task_text=args.task_text,
         aperture=args.aperture,
@@ -189,6 +203,15 @@ def _cmd_placements(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_env_overrides(args: argparse.Namespace) -> dict:
+    overrides = {}
+    if args.ready_hand:
+        overrides["ready_hand"] = True
+    if args.global_camera_fovy is not None:
+        overrides["global_camera_fovy"] = args.global_camera_fovy
+    return overrides
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
@@ -205,7 +228,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             episode_length=args.episode_length,
             device=args.device,
             workers=args.workers,
-            env_overrides={"ready_hand": True} if args.ready_hand else {},
+            env_overrides=_eval_env_overrides(args),
         )
     )
     print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
@@ -319,6 +342,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="global=agentview,wrist=robot0_eye_in_right_hand",
         help="role=camera pairs; robomimic reads obs/<camera>_image",
     )
+    conv.add_argument(
+        "--camera-fovy",
+        default="global=none,wrist=none",
+        help="role=degrees pairs: the vertical field of view each camera is rendered with (none = the "
+        "camera's own; robosuite input). The defaults are the robosuite_dex env's",
+    )
     conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
     conv.add_argument("--task-text", default=None, help="language instruction for every episode")
     conv.add_argument("--aperture", choices=("unsigned", "signed"), default="unsigned")
@@ -358,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--ready-hand",
         action="store_true",
         help="episodes start with the hand pre-shaped (for policies trained on collect --ready-hand demos)",
+    )
+    ev.add_argument(
+        "--global-camera-fovy",
+        type=float,
+        default=None,
+        help="vertical field of view (degrees) of the global camera, as `convert --camera-fovy` rendered it",
     )
     ev.set_defaults(func=_cmd_eval)
 

@@ -99,3 +99,19 @@ def test_annotate_cli_writes_an_annotated_copy(tmp_path):
     )
     assert code == 0
     assert (tmp_path / "out" / "meta" / "index_intent.json").is_file()
+
+
+def test_convert_names_a_camera_fovy_that_is_not_role_equals_degrees(tmp_path, capsys):
+    with pytest.raises(SystemExit, match="--camera-fovy: 'global=wide'"):
+        main(
+            [
+                "convert",
+                "x.hdf5",
+                "--repo-id",
+                "me/x",
+                "--root",
+                str(tmp_path / "ds"),
+                "--camera-fovy",
+                "global=wide",
+            ]
+        )

@@ -13,7 +13,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from lerobot_index.envs.gym_env import DEFAULT_CAMERAS, GYM_ID, HAND_HISTORY_KEY
+from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS, GYM_ID, HAND_HISTORY_KEY
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_index.envs.gym_env:RobosuiteDexEnv")
@@ -38,6 +38,11 @@ class RobosuiteDexEnvConfig(EnvConfig):
     """robosuite camera behind `observation.images.global`."""
     wrist_camera: str = DEFAULT_CAMERAS["wrist"]
     """robosuite camera behind `observation.images.wrist`."""
+    global_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["global"]
+    """Vertical field of view (degrees) the global camera renders with; None = the camera's own (agentview:
+    45°). Evaluate with the value the dataset was converted with (`lerobot-index convert --camera-fovy`)."""
+    wrist_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["wrist"]
+    """Vertical field of view (degrees) of the wrist camera; None = the camera's own."""
     fast_render: bool = True
     """Render without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU (converters
     render the same way, so dataset and eval frames match)."""
@@ -90,6 +95,8 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "control_freq": self.fps,
             "global_camera": self.global_camera,
             "wrist_camera": self.wrist_camera,
+            "global_camera_fovy": self.global_camera_fovy,
+            "wrist_camera_fovy": self.wrist_camera_fovy,
             "fast_render": self.fast_render,
             "ready_hand": self.ready_hand,
             "terminate_on_success": self.terminate_on_success,

@@ -294,9 +294,22 @@ class DexSim:
             ctx.con.free()
             ctx._set_mujoco_context_and_buffers()
 
-    def render_camera(self, camera: str, size: int) -> np.ndarray:
-        """Upright HWC uint8 image of `camera` in the current state (MuJoCo renders bottom row first)."""
-        return np.ascontiguousarray(self.env.sim.render(width=size, height=size, camera_name=camera)[::-1])
+    def render_camera(self, camera: str, size: int, fovy: float | None = None) -> np.ndarray:
+        """Upright HWC uint8 image of `camera` in the current state (MuJoCo renders bottom row first).
+
+        `fovy` (degrees) narrows or widens the camera's vertical field of view for this frame only; the
+        model keeps its own value, so a recording's model is never changed by rendering it.
+        """
+        model = self.env.sim.model
+        cam_id = model.camera_name2id(camera)
+        own_fovy = float(model.cam_fovy[cam_id])
+        if fovy is not None:
+            model.cam_fovy[cam_id] = fovy
+        try:
+            frame = self.env.sim.render(width=size, height=size, camera_name=camera)
+        finally:
+            model.cam_fovy[cam_id] = own_fovy
+        return np.ascontiguousarray(frame[::-1])
 
     # ---- frames and state ---------------------------------------------------------------------------------
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:

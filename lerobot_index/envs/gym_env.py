@@ -22,6 +22,10 @@ from lerobot_index.envs.tasks import get_task
 # agentview keeps the object in view with the torso leaned (the head camera robot0_robotview loses it);
 # the wrist camera sees the object through the approach and grasp (checked on renders of an approach).
 DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
+# Per-role vertical field of view (degrees) to render with; None = the camera's own (agentview: 45°, where
+# the Lift cube spans ~3 px of a 64² frame; 25° frames just the workspace at ~8 px). The demo's policy did
+# not do better at 25° (6 of 20 vs 7 of 20, same data and seed), so the cameras keep their own.
+DEFAULT_CAMERA_FOVY: dict[str, float | None] = {"global": None, "wrist": None}
 HISTORY = 3
 HAND_HISTORY_KEY = "hand_history"
 GYM_ID = "robosuite_dex/RobosuiteDex-v0"  # gym namespaces may not contain "."
@@ -39,6 +43,8 @@ class RobosuiteDexEnv(gym.Env):
         control_freq: int = 30,
         global_camera: str | None = DEFAULT_CAMERAS["global"],
         wrist_camera: str | None = DEFAULT_CAMERAS["wrist"],
+        global_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["global"],
+        wrist_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["wrist"],
         use_cameras: bool = True,
         fast_render: bool = True,
         ready_hand: bool = False,
@@ -55,6 +61,7 @@ class RobosuiteDexEnv(gym.Env):
         self.control_freq = control_freq
         cameras = {"global": global_camera, "wrist": wrist_camera}
         self.cameras = {role: cam for role, cam in cameras.items() if cam} if use_cameras else {}
+        self.camera_fovy = {"global": global_camera_fovy, "wrist": wrist_camera_fovy}
         self.fast_render = fast_render
         self.ready_hand = ready_hand
         self.terminate_on_success = terminate_on_success
@@ -220,7 +227,8 @@ class RobosuiteDexEnv(gym.Env):
         if self.cameras:
             if render or reset:
                 self._frames = {
-                    role: self.sim.render_camera(cam, self.image_size) for role, cam in self.cameras.items()
+                    role: self.sim.render_camera(cam, self.image_size, self.camera_fovy[role])
+                    for role, cam in self.cameras.items()
                 }
             obs["pixels"] = dict(self._frames)
         return obs

@@ -18,3 +18,20 @@ def test_ready_hand_flag_starts_the_evaluated_episodes_with_the_thumb_opposed(in
     ready_start = _first_hand_state(index_checkpoint, tmp_path / "ready", "--ready-hand")
     # thumb rotation (last joint) after one control step: the open hand has barely begun to turn it
     assert open_start[5] < 0.5 < 1.4 < ready_start[5]
+
+
+def test_global_camera_fovy_flag_renders_the_global_camera_at_that_field_of_view(
+    index_checkpoint, tmp_path, monkeypatch
+):
+    from lerobot_index.envs.dex_sim import DexSim
+
+    fovy_by_camera = {}
+    render = DexSim.render_camera
+
+    def recording_render(self, camera, size, fovy=None):
+        fovy_by_camera.setdefault(camera, set()).add(fovy)
+        return render(self, camera, size, fovy)
+
+    monkeypatch.setattr(DexSim, "render_camera", recording_render)
+    _first_hand_state(index_checkpoint, tmp_path / "zoom", "--global-camera-fovy", "25")
+    assert fovy_by_camera == {"agentview": {25.0}, "robot0_eye_in_right_hand": {None}}

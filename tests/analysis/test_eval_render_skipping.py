@@ -47,7 +47,7 @@ def test_the_cameras_are_rendered_at_reset_and_at_each_frame_the_policy_reads(
     calls = []
     render = DexSim.render_camera
     monkeypatch.setattr(
-        DexSim, "render_camera", lambda self, cam, size: calls.append(cam) or render(self, cam, size)
+        DexSim, "render_camera", lambda self, cam, *args: calls.append(cam) or render(self, cam, *args)
     )
     _records(index_checkpoint, tmp_path, skip)
     per_camera = {cam: calls.count(cam) for cam in set(calls)}

@@ -208,3 +208,59 @@ def test_png_frame_conversion_holds_the_video_conversion_s_frames_up_to_codec_er
             error = (png[i][key] - video[i][key]).abs().mean()
             assert error < 0.03, (i, key, float(error))
     np.testing.assert_array_equal(_column(png, "action"), _column(video, "action"))
+
+
+def test_converted_frames_are_the_frames_the_eval_env_renders_from_the_same_initial_state(
+    converted, lift_demos
+):
+    from lerobot_index.envs.gym_env import RobosuiteDexEnv
+
+    with h5py.File(lift_demos) as f:
+        seed = int(f["data/demo_1"].attrs["index_seed"])
+        ready_hand = bool(f["data"].attrs["index_ready_hand"])
+    env = RobosuiteDexEnv(task="Lift", image_size=IMAGE_SIZE, episode_length=3, ready_hand=ready_hand)
+    try:
+        obs, _ = env.reset(seed=seed)
+        zoomed = env.sim.render_camera(env.cameras["global"], IMAGE_SIZE, fovy=25.0)
+    finally:
+        env.close()
+    first = _load(converted.root)[0]
+    for role, frame in obs["pixels"].items():
+        stored = first[f"observation.images.{role}"].permute(1, 2, 0).numpy()
+        # AV1 at crf 30 is lossy (see the PNG test): equal up to codec error
+        assert np.abs(stored - frame / 255.0).mean() < 0.03, role
+    # a camera rendered at another field of view would not pass
+    stored = first["observation.images.global"].permute(1, 2, 0).numpy()
+    assert np.abs(stored - zoomed / 255.0).mean() > 0.1
+
+
+def test_conversion_report_records_the_field_of_view_each_camera_was_rendered_with(converted):
+    from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY
+
+    assert converted.report["options"]["camera_fovy"] == DEFAULT_CAMERA_FOVY
+
+
+def test_a_camera_fovy_option_renders_the_converted_frames_at_that_field_of_view(lift_demos, tmp_path):
+    from lerobot_index.envs.gym_env import RobosuiteDexEnv
+
+    fovy = {"global": 25.0, "wrist": None}
+    result = convert(
+        [lift_demos], options(tmp_path / "zoom", episodes=[0], use_videos=False, camera_fovy=fovy)
+    )
+    assert result.exit_code == EXIT_OK and result.report["options"]["camera_fovy"] == fovy
+    with h5py.File(lift_demos) as f:
+        seed = int(f["data/demo_1"].attrs["index_seed"])
+        ready_hand = bool(f["data"].attrs["index_ready_hand"])
+    env = RobosuiteDexEnv(
+        task="Lift", image_size=IMAGE_SIZE, episode_length=3, ready_hand=ready_hand, global_camera_fovy=25.0
+    )
+    try:
+        obs, _ = env.reset(seed=seed)
+    finally:
+        env.close()
+    first = _load(result.root)[0]
+    for role, frame in obs["pixels"].items():
+        stored = (first[f"observation.images.{role}"].permute(1, 2, 0).numpy() * 255).round()
+        # PNG frames are the renderer's pixels: equal up to one intensity level (a few stray pixels)
+        difference = np.abs(stored - frame)
+        assert difference.max() <= 1 and (difference > 0).mean() < 0.001, role

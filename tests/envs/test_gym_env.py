@@ -168,3 +168,36 @@ def test_with_ready_hand_every_episode_starts_with_the_same_pre_shape_at_rest():
 def test_by_default_episodes_start_with_the_model_s_open_hand(env):
     env.reset(seed=0)
     assert np.abs(env.sim.hand_qpos()).max() < 0.05
+
+
+def _red_pixels(frame: np.ndarray) -> int:
+    """Pixels of the Lift cube (the only saturated red in the scene)."""
+    r, g, b = (frame[..., i].astype(int) for i in range(3))
+    return int(((r > 100) & (r > 2 * g) & (r > 2 * b)).sum())
+
+
+def test_a_narrower_global_field_of_view_magnifies_the_cube_and_leaves_the_model_unchanged():
+    env = RobosuiteDexEnv(task="Lift", image_size=64, episode_length=3, global_camera_fovy=None)
+    try:
+        obs, _ = env.reset(seed=3)
+        model = env.sim.env.sim.model
+        own = float(model.cam_fovy[model.camera_name2id("agentview")])
+        zoomed = env.sim.render_camera("agentview", 64, fovy=25.0)
+        assert float(model.cam_fovy[model.camera_name2id("agentview")]) == own == 45.0
+        np.testing.assert_array_equal(env.sim.render_camera("agentview", 64), obs["pixels"]["global"])
+    finally:
+        env.close()
+    # (tan 22.5° / tan 12.5°)² ≈ 3.5 times the area in the image
+    assert _red_pixels(zoomed) > 2.5 * _red_pixels(obs["pixels"]["global"]) > 0
+
+
+def test_the_env_renders_the_global_camera_at_the_field_of_view_it_is_given():
+    env = RobosuiteDexEnv(task="Lift", image_size=64, episode_length=3, global_camera_fovy=25.0)
+    try:
+        obs, _ = env.reset(seed=3)
+        expected = env.sim.render_camera("agentview", 64, fovy=25.0)
+        own = env.sim.render_camera("agentview", 64)
+    finally:
+        env.close()
+    np.testing.assert_array_equal(obs["pixels"]["global"], expected)
+    assert np.abs(obs["pixels"]["global"].astype(int) - own).mean() > 10
