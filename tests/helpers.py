@@ -29,8 +29,10 @@ def make_hand_dataset(
     image_size: int = 32,
     fps: int = 30,
     policy_features: bool = False,
+    camera_dtype: str = "video",
 ):
-    """A LeRobotDataset with 12-D actions (6 EEF deltas + 6 FDH-6 joints), two tasks and one camera.
+    """A LeRobotDataset with 12-D actions (6 EEF deltas + 6 FDH-6 joints), two tasks and one camera
+    (`camera_dtype` "video", or "image": PNG frames inside the parquet files).
 
     `policy_features=True` adds what the robosuite_dex env gives a policy: the wrist camera and the 18-D
     `observation.hand_history` (the last 3 hand states, oldest first, edge-padded), with
@@ -38,7 +40,7 @@ def make_hand_dataset(
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     camera = {
-        "dtype": "video",
+        "dtype": camera_dtype,
         "shape": (image_size, image_size, 3),
         "names": ["height", "width", "channels"],
     }
@@ -60,7 +62,7 @@ def make_hand_dataset(
         features=features,
         root=root,
         robot_type="gr1_fdh6",
-        use_videos=True,
+        use_videos=camera_dtype == "video",
         video_backend="pyav",
     )
     rng = np.random.default_rng(0)
