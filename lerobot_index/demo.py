@@ -164,7 +164,10 @@ def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
         f"--batch_size={s.batch_size}",
         f"--save_freq={max(steps // 3, 1)}",
         f"--log_freq={max(steps // 30, 1)}",
-        "--num_workers=1",
+        # Samples are read in the training process: a loader worker and the 2-thread update share the two
+        # cores and slow each other (0.28 + 0.05 s per Stage-1 update with 1 worker, 0.11 + 0.05 with 0 and
+        # the per-column chunk query of `lerobot_compat`; benchmarks/results/delta_query.json)
+        "--num_workers=0",
         "--seed=0",
     ]
 

@@ -5,7 +5,7 @@ In LeRobot 0.6.x every training sample reads its action chunk (`delta_timestamps
 fetch and decode whole rows, so a dataset with cameras stored as PNG in the parquet files decodes
 `horizon x cameras` images per sample only to read the `action` floats (lerobot#4392). LeRobot 0.7 answers
 the query from a per-column view instead; this installs the same idea on 0.6.x. The items are identical
-(tested); the demo's training reads a sample in ~1.2 ms instead of ~8 ms.
+(tested); a sample of the demo's dataset reads in ~1.2 ms instead of 6–9 ms.
 
 Installed when `lerobot_index` is imported (LeRobot's plugin discovery does that in every `lerobot-*`
 command, so LeRobot's own policies train with it too) and only on a LeRobot without the fix.

@@ -93,8 +93,8 @@ class CompareConfig:
     steps_single: int | None = None
     """Updates of one-stage runs; None = steps_stage1 + steps_stage2 (as many as a two-stage run)."""
     batch_size: int = 32
-    num_workers: int = 1
-    """lerobot-train data-loader workers."""
+    num_workers: int = 0
+    """lerobot-train data-loader workers (0: read in the training process, fastest on a 2-core CPU)."""
     checkpoints: int = 2
     """Checkpoints saved per training stage (the last one is what resumes and what is evaluated)."""
     eval_episodes: int = 50
