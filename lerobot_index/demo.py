@@ -116,7 +116,10 @@ ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers c
 Training seed 1 instead of 0 (same data, same budget) lifted it 0 times (reach 10, grasp 1): the spread
 over training seeds is wide. The misses cluster at cubes placed at world x > 1.5 cm (`report/placements.png`),
 where the expert succeeds. Learning rates of 5e-4 (5 of 20), ±4-pixel frame shifts (5 and 2 of 20 with
-training seeds 0 and 1) and 60 demos (1 of 20) did not close that gap (README, "Where it fails")."""
+training seeds 0 and 1), 60 demos (1 of 20), a 25° global camera (6 of 20) and 3000 + 2000 updates at batch
+32 (0 of 20) did not close that gap (README, "Where it fails"). Reading samples in the training process
+(`--num_workers=0`, this commit) trains in 9.6 instead of 16.7 min; its fresh-clone run, the same updates on
+batches in another order, lifted the cube twice (reach 4): another draw of the same wide spread."""
 
 
 def scale(quick: bool) -> Scale:
