@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 
 import h5py
 import numpy as np
@@ -210,20 +211,29 @@ def test_png_frame_conversion_holds_the_video_conversion_s_frames_up_to_codec_er
     np.testing.assert_array_equal(_column(png, "action"), _column(video, "action"))
 
 
-def test_converted_frames_are_the_frames_the_eval_env_renders_from_the_same_initial_state(
-    converted, lift_demos
-):
+@contextmanager
+def _eval_env_at_first_demo_start(lift_demos, **env_kwargs):
+    """(env, reset observation) of the robosuite_dex env reset as the file's first demo was recorded."""
     from lerobot_index.envs.gym_env import RobosuiteDexEnv
 
     with h5py.File(lift_demos) as f:
         seed = int(f["data/demo_1"].attrs["index_seed"])
         ready_hand = bool(f["data"].attrs["index_ready_hand"])
-    env = RobosuiteDexEnv(task="Lift", image_size=IMAGE_SIZE, episode_length=3, ready_hand=ready_hand)
+    env = RobosuiteDexEnv(
+        task="Lift", image_size=IMAGE_SIZE, episode_length=3, ready_hand=ready_hand, **env_kwargs
+    )
     try:
         obs, _ = env.reset(seed=seed)
-        zoomed = env.sim.render_camera(env.cameras["global"], IMAGE_SIZE, fovy=25.0)
+        yield env, obs
     finally:
         env.close()
+
+
+def test_converted_frames_are_the_frames_the_eval_env_renders_from_the_same_initial_state(
+    converted, lift_demos
+):
+    with _eval_env_at_first_demo_start(lift_demos) as (env, obs):
+        zoomed = env.sim.render_camera(env.cameras["global"], IMAGE_SIZE, fovy=25.0)
     first = _load(converted.root)[0]
     for role, frame in obs["pixels"].items():
         stored = first[f"observation.images.{role}"].permute(1, 2, 0).numpy()
@@ -241,23 +251,13 @@ def test_conversion_report_records_the_field_of_view_each_camera_was_rendered_wi
 
 
 def test_a_camera_fovy_option_renders_the_converted_frames_at_that_field_of_view(lift_demos, tmp_path):
-    from lerobot_index.envs.gym_env import RobosuiteDexEnv
-
     fovy = {"global": 25.0, "wrist": None}
     result = convert(
         [lift_demos], options(tmp_path / "zoom", episodes=[0], use_videos=False, camera_fovy=fovy)
     )
     assert result.exit_code == EXIT_OK and result.report["options"]["camera_fovy"] == fovy
-    with h5py.File(lift_demos) as f:
-        seed = int(f["data/demo_1"].attrs["index_seed"])
-        ready_hand = bool(f["data"].attrs["index_ready_hand"])
-    env = RobosuiteDexEnv(
-        task="Lift", image_size=IMAGE_SIZE, episode_length=3, ready_hand=ready_hand, global_camera_fovy=25.0
-    )
-    try:
-        obs, _ = env.reset(seed=seed)
-    finally:
-        env.close()
+    with _eval_env_at_first_demo_start(lift_demos, global_camera_fovy=25.0) as (_, obs):
+        pass
     first = _load(result.root)[0]
     for role, frame in obs["pixels"].items():
         stored = (first[f"observation.images.{role}"].permute(1, 2, 0).numpy() * 255).round()
