@@ -27,7 +27,13 @@ def provenance_markdown(report: dict, calibration: dict | None = None) -> str:
         "frame `robot0_base`, 6 hand joint targets (rad)]; `observation.state` = [EEF position, rotation "
         "vector relative to palm-down, 6 measured hand joints]; `observation.hand_history` = the last 3 hand "
         "joint states; `index.gamma` / `index.aperture` = grasp intent γ and the virtual aperture of the "
-        "commanded hand pose (not policy features).",
+        "commanded hand pose (not policy features)"
+        + (
+            "; `observation.environment_state` = robosuite's `object-state` observable (the task objects' "
+            "world poses and their offsets to each gripper), recomputed from each recorded state."
+            if report.get("options", {}).get("environment_state")
+            else "."
+        ),
     ]
     if calibration:
         bounds = ", ".join(

@@ -33,6 +33,7 @@ from lerobot_index.converters.problems import EpisodeError, Problem
 from lerobot_index.converters.sources import ROBOSUITE, SourceFile, expand_inputs, open_source
 from lerobot_index.converters.writer import (
     APERTURE_KEY,
+    ENV_STATE_KEY,
     GAMMA_KEY,
     HAND_HISTORY_KEY,
     STATE_KEY,
@@ -78,6 +79,10 @@ class ConvertOptions:
     the camera's own. The `robosuite_dex` env renders with the same defaults, so a policy trained on the
     result is evaluated on the frames it was trained on. robosuite recordings only (robomimic images are
     already rendered)."""
+    environment_state: bool = False
+    """Also write `observation.environment_state`: robosuite's `object-state` observable (the task objects'
+    poses and their offsets to each gripper), recomputed from each recorded state; robomimic files: their
+    stored `obs/object`. Policies trained on it read the object pose instead of localising it from pixels."""
     hand: str | None = None
     """Hand model id; None = from the recording's gripper (FourierRightHand -> fdh6, InspireRightHand ->
     inspire)."""
@@ -144,15 +149,17 @@ def _close_readers() -> None:
     _READERS.clear()
 
 
-def _episode_arrays(reader, kind: str, demo: h5py.Group):
-    """(observation.state, 12-D action, frame iterator) of one demo."""
+def _episode_arrays(reader, kind: str, demo: h5py.Group, environment_state: bool):
+    """(observation.state, 12-D action, environment state or None, frame iterator) of one demo."""
     if kind == ROBOSUITE:
         states, actions = reader.read_demo(demo)
         reader.load(demo, states)
         obs_state, physical = reader.kinematics(states, actions)
-        return obs_state, physical, reader.frames(states)
+        env_state = reader.object_states(states) if environment_state else None
+        return obs_state, physical, env_state, reader.frames(states)
     data = reader.read_demo(demo)
-    return data["state"], data["action"], reader.frames(demo, data["images"], data["length"])
+    env_state = reader.object_states(demo, data["length"]) if environment_state else None
+    return data["state"], data["action"], env_state, reader.frames(demo, data["images"], data["length"])
 
 
 def convert_episode(job: dict, on_frame=None) -> dict:
@@ -172,7 +179,9 @@ def convert_episode(job: dict, on_frame=None) -> dict:
             job["hand_slice"],
         )
         with h5py.File(ep.file, "r") as f:
-            obs_state, action, frames = _episode_arrays(reader, ep.kind, f["data"][ep.demo])
+            obs_state, action, env_state, frames = _episode_arrays(
+                reader, ep.kind, f["data"][ep.demo], ENV_STATE_KEY in job["features"]
+            )
             aperture = np.asarray(hand.aperture(action[:, 6:12].astype(np.float64), job["aperture"]))
             numeric = {
                 STATE_KEY: obs_state.astype(np.float32),
@@ -181,6 +190,15 @@ def convert_episode(job: dict, on_frame=None) -> dict:
                 GAMMA_KEY: np.asarray(bounds.gamma(aperture), dtype=np.float32)[:, None],
                 APERTURE_KEY: aperture.astype(np.float32)[:, None],
             }
+            if env_state is not None:
+                expected = job["features"][ENV_STATE_KEY]["shape"][0]
+                if env_state.shape[1] != expected:
+                    raise EpisodeError(
+                        "states" if ep.kind == ROBOSUITE else "obs/object",
+                        f"{env_state.shape[1]} environment-state values; the dataset's first episode has "
+                        f"{expected}",
+                    )
+                numeric[ENV_STATE_KEY] = env_state
             summary = write_part(
                 Path(job["part_dir"]),
                 job["repo_id"],
@@ -231,6 +249,7 @@ class Converter:
         position = -1
         selected = set(self.opt.episodes) if self.opt.episodes is not None else None
         kept_sources = []
+        env_state_names: list[str] | None = None
         for source in tqdm(sources, desc="checking inputs", unit="file", disable=not self.opt.progress):
             file_problem = self._check_file(source, fps, hand)
             if file_problem:
@@ -267,6 +286,12 @@ class Converter:
                     planned.append(
                         PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
                     )
+                    if self.opt.environment_state and env_state_names is None:
+                        env_state_names = self._env_state_names(reader, f["data"][demo])
+        if self.opt.environment_state and planned and env_state_names is None:
+            raise SystemExit(
+                "--environment-state: no episode has an environment state (robomimic: obs/object)"
+            )
         if self.opt.workers > 1:
             _close_readers()  # workers build their own; free this process's simulators
         if not planned:
@@ -287,7 +312,9 @@ class Converter:
             "fps": int(fps),
             "hand": hand,
             "robot_type": self._embodiment(kept_sources[0], hand),
-            "features": contract_features(get_hand_model(hand), image_shapes, self.opt.use_videos),
+            "features": contract_features(
+                get_hand_model(hand), image_shapes, self.opt.use_videos, env_state_names
+            ),
             "calibration": calibration.to_dict(),
             "episodes": [asdict(e) for e in planned],
             "problems": [p.to_dict() for p in self.problems],
@@ -359,6 +386,15 @@ class Converter:
                     role: tuple(obs[f"{cam}_image"].shape[1:]) for role, cam in self.opt.cameras.items()
                 }
         return shapes
+
+    @staticmethod
+    def _env_state_names(reader, demo: h5py.Group) -> list[str] | None:
+        """Names of the environment-state values, from the first episode that has them (None: this one has
+        not; it is reported when it is converted, as is any whose size differs)."""
+        try:
+            return reader.object_state_names(demo)
+        except EpisodeError:
+            return None
 
     # (2) parts
     def _jobs(self, plan: dict) -> list[dict]:
@@ -615,6 +651,7 @@ def _options_fingerprint(opt: ConvertOptions) -> dict:
         "use_videos": opt.use_videos,
         "cameras": opt.cameras,
         "camera_fovy": opt.camera_fovy,
+        "environment_state": opt.environment_state,
         "hand": opt.hand,
         "task_text": opt.task_text,
         "aperture": opt.aperture,

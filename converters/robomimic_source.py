@@ -146,6 +146,20 @@ class RobomimicReader:
             )
         return qpos[:, [names.index(j) for j in self.hand.joint_names]]
 
+    def object_states(self, demo: h5py.Group, length: int) -> np.ndarray:
+        """The stored `obs/object` (robosuite's `object-state` as robomimic records it), (T, n) float32."""
+        try:
+            values = read_numeric(demo["obs"], "object", 2)
+        except EpisodeError as err:
+            raise EpisodeError("obs/object", f"{err.reason} (asked for with environment_state)") from err
+        if len(values) != length:
+            raise EpisodeError("obs/object", f"{len(values)} steps for {length} actions")
+        return values.astype(np.float32)
+
+    def object_state_names(self, demo: h5py.Group) -> list[str]:
+        """`object_<index>`: robomimic does not record which observables `obs/object` concatenates."""
+        return [f"object_{i}" for i in range(self.object_states(demo, len(demo["actions"])).shape[1])]
+
     def frames(
         self, demo: h5py.Group, images: dict[str, str], length: int
     ) -> Iterator[dict[str, np.ndarray]]:

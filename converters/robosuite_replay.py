@@ -193,6 +193,18 @@ class RobosuiteReplayer:
         physical[:, 6:] = self.hand_targets(actions)
         return obs_state, physical
 
+    def object_states(self, states: np.ndarray) -> np.ndarray:
+        """robosuite's `object-state` observable at every recorded state (T, n), no rendering."""
+        values = []
+        for state in states:
+            self._set(state)
+            values.append(self.sim.object_state())
+        return np.stack(values)
+
+    def object_state_names(self, demo) -> list[str]:
+        """One name per `object_states` value (from the recording's env; the same for each of its demos)."""
+        return self.sim.object_state_names()
+
     def _pose_after(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """EEF pose one control step after `state` under `action` (controllers refreshed from the state)."""
         self._set(state)

@@ -25,6 +25,7 @@ from lerobot_index.intent import HandModel
 
 STATE_KEY = "observation.state"
 HAND_HISTORY_KEY = "observation.hand_history"
+ENV_STATE_KEY = "observation.environment_state"
 IMAGE_PREFIX = "observation.images."
 HISTORY = 3
 DONE_FILE = "index_part_done.json"
@@ -39,9 +40,13 @@ def hand_history(hand_q: np.ndarray, steps: int = HISTORY) -> np.ndarray:
 
 
 def contract_features(
-    hand: HandModel, image_shapes: dict[str, tuple[int, int, int]], use_videos: bool = True
+    hand: HandModel,
+    image_shapes: dict[str, tuple[int, int, int]],
+    use_videos: bool = True,
+    env_state_names: list[str] | None = None,
 ) -> dict:
-    """The data contract's features (design §3), names with units; cameras as videos or as PNG frames."""
+    """The data contract's features (design §3), names with units; cameras as videos or as PNG frames;
+    `observation.environment_state` when its value names are given."""
     joints = [f"{j}_rad" for j in hand.joint_names]
     features = {
         f"{IMAGE_PREFIX}{role}": {
@@ -62,6 +67,12 @@ def contract_features(
         GAMMA_KEY: {"dtype": "float32", "shape": (1,), "names": ["gamma"]},
         APERTURE_KEY: {"dtype": "float32", "shape": (1,), "names": ["aperture_m"]},
     }
+    if env_state_names:
+        features[ENV_STATE_KEY] = {
+            "dtype": "float32",
+            "shape": (len(env_state_names),),
+            "names": list(env_state_names),
+        }
     return features
 
 

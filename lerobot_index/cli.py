@@ -83,6 +83,7 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         use_videos=not args.no_videos,
         cameras=_parse_cameras(args.cameras),
         camera_fovy=_parse_camera_fovy(args.camera_fovy),
+        environment_state=args.environment_state,
         hand=args.hand,
         task_text=args.task_text,
         aperture=args.aperture,
@@ -347,6 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="global=none,wrist=none",
         help="role=degrees pairs: the vertical field of view each camera is rendered with (none = the "
         "camera's own; robosuite input). The defaults are the robosuite_dex env's",
+    )
+    conv.add_argument(
+        "--environment-state",
+        action="store_true",
+        help="also write observation.environment_state: robosuite's object-state observable (the task "
+        "objects' poses) recomputed from each state; robomimic: the stored obs/object",
     )
     conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
     conv.add_argument("--task-text", default=None, help="language instruction for every episode")

@@ -52,6 +52,7 @@ class IndexConfig(PreTrainedConfig):
         default_factory=lambda: {
             "VISUAL": NormalizationMode.MEAN_STD,
             "STATE": NormalizationMode.MEAN_STD,
+            "ENV": NormalizationMode.MEAN_STD,
             # [-1, 1]: the DDPM decoder clips its samples to this range (Diffusion Policy's convention).
             "ACTION": NormalizationMode.MIN_MAX,
         }
@@ -102,6 +103,11 @@ class IndexConfig(PreTrainedConfig):
     """Hash buckets of the bag-of-words task embedding."""
     dropout: float = 0.0
     """Dropout in the Stage-1 expert's transformer layers."""
+    use_environment_state: bool = True
+    """`tiny` backbone: read `observation.environment_state` (the objects' poses; `lerobot-index convert
+    --environment-state`) as one more context token when the dataset has it. A from-scratch image encoder
+    does not learn to localise the object from a few dozen demonstrations, the pretrained VLA the paper
+    assumes does; False: cameras, proprioception and instruction only, whatever the dataset holds."""
 
     # --- Pretrained VLA backbones (pi05, smolvla) ------------------------------------------------------
     pretrained_backbone_path: str | None = None

@@ -143,6 +143,9 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
         # PNG frames, not videos: decoding two AV1 streams per sample took the training's data loader
         # longer than the tiny model's update on two cores
         use_videos=False,
+        # The cube's pose as a policy input: the tiny image encoder, trained from scratch on 30 demos, does
+        # not localise a 3-pixel cube well enough to reach it (README, "Where it fails")
+        environment_state=True,
         aperture="signed",
         workers=1 if quick else 2,
         resume=True,  # a rerun after an interruption continues it

@@ -84,6 +84,10 @@ class CompareConfig:
     """Rendered camera size of the dataset and the eval env (the policies' own resizes are overrides)."""
     aperture: str = "signed"
     """Aperture γ is calibrated in (see `lerobot-index convert`)."""
+    environment_state: bool = True
+    """Convert with `observation.environment_state` (robosuite's object-state), which every run then reads:
+    ACT and Diffusion Policy natively, InDex's tiny backbone as a context token. The same inputs for all,
+    as in the demo; False: cameras and proprioception only."""
     device: str = "cpu"
     """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
     seed: int = 0
@@ -347,6 +351,7 @@ class Comparison:
             root=self.dataset_root,
             image_size=c.image_size,
             aperture=c.aperture,
+            environment_state=c.environment_state,
             workers=c.convert_workers,
             resume=True,
         )

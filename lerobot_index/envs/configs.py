@@ -11,9 +11,16 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
-from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS, GYM_ID, HAND_HISTORY_KEY
+from lerobot_index.envs.gym_env import (
+    DEFAULT_CAMERA_FOVY,
+    DEFAULT_CAMERAS,
+    ENV_STATE_KEY,
+    GYM_ID,
+    HAND_HISTORY_KEY,
+)
+from lerobot_index.envs.tasks import get_task
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_index.envs.gym_env:RobosuiteDexEnv")
@@ -66,6 +73,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(12,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(12,)),
             HAND_HISTORY_KEY: PolicyFeature(type=FeatureType.STATE, shape=(18,)),
+            ENV_STATE_KEY: PolicyFeature(type=FeatureType.ENV, shape=(get_task(self.task).object_state_dim,)),
             "pixels/global": PolicyFeature(type=FeatureType.VISUAL, shape=size),
             "pixels/wrist": PolicyFeature(type=FeatureType.VISUAL, shape=size),
         }
@@ -73,6 +81,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             ACTION: ACTION,
             "agent_pos": OBS_STATE,
             HAND_HISTORY_KEY: f"observation.{HAND_HISTORY_KEY}",
+            ENV_STATE_KEY: OBS_ENV_STATE,
             "pixels/global": f"{OBS_IMAGES}.global",
             "pixels/wrist": f"{OBS_IMAGES}.wrist",
         }

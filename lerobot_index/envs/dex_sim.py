@@ -26,6 +26,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless
 BASE_FRAME = "robot0_base"
 OSC_FRAME_SITE = "robot0_right_center"
 ROBOT = "GR1FixedLowerBody"
+OBJECT_STATE = "object-state"
+"""robosuite's observable that concatenates every observable of the "object" modality."""
 HAND_GRIPPERS = {
     "fdh6": ("FourierRightHand", "FourierLeftHand"),
     "inspire": ("InspireRightHand", "InspireLeftHand"),
@@ -388,6 +390,25 @@ class DexSim:
 
     def is_success(self) -> bool:
         return bool(self.env._check_success())
+
+    def object_state(self) -> np.ndarray:
+        """robosuite's own `object-state` observable in the current state (float32).
+
+        The task objects' world poses (position m, quaternion xyzw) and their offsets to each gripper, in
+        the order robosuite concatenates them (`object_state_names`); what robomimic stores as `obs/object`.
+        Recomputed from the state (force_update), so a converter replaying states and the env stepping
+        get the same values.
+        """
+        return self.env._get_observations(force_update=True)[OBJECT_STATE].astype(np.float32)
+
+    def object_state_names(self) -> list[str]:
+        """One name per `object_state()` value: `<robosuite observable>_<index>`."""
+        obs = self.env._get_observations(force_update=True)
+        parts = [n for n, o in self.env._observables.items() if o.modality == "object" and n in obs]
+        names = [f"{n}_{i}" for n in parts for i in range(np.size(obs[n]))]
+        if len(names) != obs[OBJECT_STATE].size:  # robosuite changed how it builds the modality
+            raise RuntimeError(f"{len(names)} object observable values for {obs[OBJECT_STATE].size}")
+        return names
 
     # ---- stepping ------------------------------------------------------------------------------------------
     def hold_vector(self) -> np.ndarray:

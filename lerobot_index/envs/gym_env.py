@@ -1,7 +1,9 @@
 """`RobosuiteDexEnv`: a gymnasium env of one task, speaking the data contract, for LeRobot's eval loop.
 
 Observation: `pixels/{global,wrist}` (HWC uint8, upright), `agent_pos` (12-D state), `hand_history` (18-D:
-the last 3 measured hand states, oldest first, edge-padded at reset). Action: the 12-D physical action.
+the last 3 measured hand states, oldest first, edge-padded at reset), `environment_state` (robosuite's
+`object-state`: the task objects' poses, for policies trained on datasets converted with it; LeRobot maps
+it to `observation.environment_state`). Action: the 12-D physical action.
 `info` carries the funnel events of the step (reach, grasp, grasp_held, is_success), the grasp-point to
 object distance, hand-object contact count, EEF position and how many action components were clipped.
 The simulator is created lazily on the first `reset()`, so async vector-env workers build their own.
@@ -28,6 +30,7 @@ DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
 DEFAULT_CAMERA_FOVY: dict[str, float | None] = {"global": None, "wrist": None}
 HISTORY = 3
 HAND_HISTORY_KEY = "hand_history"
+ENV_STATE_KEY = "environment_state"
 GYM_ID = "robosuite_dex/RobosuiteDex-v0"  # gym namespaces may not contain "."
 
 
@@ -78,6 +81,9 @@ class RobosuiteDexEnv(gym.Env):
         spaces = {
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (12,), dtype=np.float32),
             HAND_HISTORY_KEY: gym.spaces.Box(-np.inf, np.inf, (6 * HISTORY,), dtype=np.float32),
+            ENV_STATE_KEY: gym.spaces.Box(
+                -np.inf, np.inf, (self.task_spec.object_state_dim,), dtype=np.float32
+            ),
         }
         if self.cameras:
             spaces["pixels"] = gym.spaces.Dict({role: pixel_space for role in self.cameras})
@@ -223,7 +229,11 @@ class RobosuiteDexEnv(gym.Env):
             self._history.extend([hand] * HISTORY)  # edge padding at the episode start
         else:
             self._history.append(hand)
-        obs = {"agent_pos": state, HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32)}
+        obs = {
+            "agent_pos": state,
+            HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32),
+            ENV_STATE_KEY: self.sim.object_state(),
+        }
         if self.cameras:
             if render or reset:
                 self._frames = {

@@ -29,14 +29,26 @@ class TaskSpec:
     """Waist yaw (rad) set at reset and held."""
     torso_pitch: float = 0.85
     """Waist pitch, forward lean (rad), set at reset and held."""
+    object_state_dim: int = 0
+    """Size of robosuite's `object-state` observable for this task on the two-armed GR-1 (the env's
+    `environment_state`; checked against robosuite by the tests)."""
 
 
 TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in (
-        TaskSpec("Lift", "lift the red cube", "cube", None, horizon=200),
-        TaskSpec("Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300),
-        TaskSpec("PickPlaceCan", "pick up the can and place it in its bin", "Can", None, horizon=400),
+        TaskSpec("Lift", "lift the red cube", "cube", None, horizon=200, object_state_dim=13),
+        TaskSpec(
+            "Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300, object_state_dim=29
+        ),
+        TaskSpec(
+            "PickPlaceCan",
+            "pick up the can and place it in its bin",
+            "Can",
+            None,
+            horizon=400,
+            object_state_dim=21,
+        ),
         # The nut and the round peg both lie right of the midline: less waist yaw turns the right shoulder
         # toward them (measured: the handle pinch with the wrist turned reaches y -0.27 within 4 mm at yaw
         # 0.3, 3.5 cm short at 0.6).
@@ -47,6 +59,7 @@ TASKS: dict[str, TaskSpec] = {
             "RoundNut_handle_site",
             400,
             torso_yaw=0.3,
+            object_state_dim=21,
         ),
     )
 }

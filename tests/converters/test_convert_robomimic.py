@@ -58,6 +58,7 @@ def robomimic_file(tmp_path_factory):
             full = np.zeros((T, len(hand.mjcf_joint_names)))
             full[:, [hand.mjcf_joint_names.index(j) for j in hand.joint_names]] = rng.uniform(0, 1, (T, 6))
             obs["robot0_right_gripper_qpos"] = full
+            obs["object"] = rng.normal(0, 0.1, (T, 10))  # robomimic's low-dim object-state
             data[f"demo_{d}/actions"] = rng.uniform(-1, 1, (T, 30))
     return path
 
@@ -123,3 +124,44 @@ def test_robomimic_actions_are_measured_eef_deltas_and_commanded_hand_joints(
     np.testing.assert_allclose(action[-1, :6], 0.0)  # no next_obs stored: the last delta is zero
     hand = get_hand_model("fdh6")
     np.testing.assert_allclose(action[:, 6:], hand.normalized_to_joints(recorded[:, 18:24]), atol=1e-6)
+
+
+def test_robomimic_environment_state_is_the_stored_object_observation(robomimic_file, tmp_path):
+    result = convert([robomimic_file], options(tmp_path / "ds", environment_state=True))
+    assert result.exit_code == EXIT_OK
+    for episode in (0, 1):
+        ds, env_state = _rows(result.root, "observation.environment_state", episode)
+        with h5py.File(robomimic_file) as f:
+            stored = f[f"data/demo_{episode}/obs/object"][()]
+        np.testing.assert_allclose(env_state, stored, atol=1e-6)
+    assert ds.meta.features["observation.environment_state"]["names"][0] == "object_0"
+
+
+def test_robomimic_episode_without_object_observation_is_reported_and_the_others_convert(
+    robomimic_file, tmp_path
+):
+    path = tmp_path / "partial.hdf5"
+    path.write_bytes(robomimic_file.read_bytes())
+    with h5py.File(path, "a") as f:
+        del f["data/demo_1/obs/object"]
+    result = convert([path], options(tmp_path / "ds", environment_state=True))
+    assert result.episodes == 1
+    (problem,) = result.skipped
+    assert problem.episode == "demo_1" and problem.field == "obs/object" and "missing" in problem.reason
+
+
+def test_robomimic_episode_with_another_object_observation_size_is_reported(robomimic_file, tmp_path):
+    path = tmp_path / "mixed.hdf5"
+    path.write_bytes(robomimic_file.read_bytes())
+    with h5py.File(path, "a") as f:
+        stored = f["data/demo_1/obs/object"][()]
+        del f["data/demo_1/obs/object"]
+        f["data/demo_1/obs/object"] = stored[:, :7]
+    result = convert([path], options(tmp_path / "ds", environment_state=True))
+    assert result.episodes == 1
+    (problem,) = result.skipped
+    assert (
+        problem.episode == "demo_1"
+        and problem.field == "obs/object"
+        and "7 environment-state" in problem.reason
+    )

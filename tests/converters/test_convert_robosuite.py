@@ -264,3 +264,23 @@ def test_a_camera_fovy_option_renders_the_converted_frames_at_that_field_of_view
         # PNG frames are the renderer's pixels: equal up to one intensity level (a few stray pixels)
         difference = np.abs(stored - frame)
         assert difference.max() <= 1 and (difference > 0).mean() < 0.001, role
+
+
+def test_environment_state_is_the_object_state_the_eval_env_observes_from_the_same_state(
+    lift_demos, tmp_path
+):
+    result = convert(
+        [lift_demos], options(tmp_path / "es", episodes=[0], use_videos=False, environment_state=True)
+    )
+    assert result.exit_code == EXIT_OK
+    ds = _load(result.root)
+    with _eval_env_at_first_demo_start(lift_demos, use_cameras=False) as (env, obs):
+        names = env.sim.object_state_names()
+    np.testing.assert_allclose(
+        ds[0]["observation.environment_state"].numpy(), obs["environment_state"], atol=1e-6
+    )
+    assert ds.meta.features["observation.environment_state"]["names"] == names
+
+
+def test_environment_state_is_written_only_when_asked_for(converted):
+    assert "observation.environment_state" not in _load(converted.root).meta.features

@@ -47,6 +47,18 @@ def test_torso_is_leaned_at_reset_and_held(env):
     np.testing.assert_allclose(env.sim.torso_qpos()[:2], [0.6, 0.85], atol=0.01)
 
 
+def test_environment_state_holds_the_cube_s_world_position_and_its_offset_from_the_right_grip_site(env):
+    obs, _ = env.reset(seed=4)
+    names = env.sim.object_state_names()
+    values = dict(zip(names, obs["environment_state"], strict=True))
+    data, robosuite_env = env.sim.env.sim.data, env.sim.env
+    cube = data.get_body_xpos(robosuite_env.cube.root_body)
+    np.testing.assert_allclose([values[f"cube_pos_{i}"] for i in range(3)], cube, atol=1e-6)
+    grip = data.get_site_xpos(env.sim.gripper.important_sites["grip_site"])
+    offset = [values[f"right_gripper_to_cube_pos_{i}"] for i in range(3)]
+    np.testing.assert_allclose(offset, cube - grip, atol=1e-6)  # robosuite: cube minus grip site
+
+
 def test_right_hand_starts_clear_of_the_table(env):
     env.reset(seed=0)
     assert env.sim.fingertips_world()[:, 2].min() > 0.81  # table top at 0.80 m
@@ -125,6 +137,7 @@ def test_every_task_and_hand_resets_and_steps_with_rendering(task, hand):
         for _ in range(3):
             obs, _, _, truncated, _ = env.step(_open_hand_action(env))
         assert truncated and np.isfinite(obs["agent_pos"]).all()
+        assert obs["environment_state"].shape == env.observation_space["environment_state"].shape
         assert env.render().shape == (64, 64, 3)
         assert env.task_description == TASKS[task].instruction
     finally:

@@ -1,9 +1,10 @@
 """`tiny`: a from-scratch backbone small enough to train on a 2-core CPU in minutes.
 
 Context: one token per modality — each camera (a small conv stack + spatial softmax, whose expected
-keypoint positions localise the object, as in Diffusion Policy), `observation.state`, the hand history and
-the instruction (a bag of hashed words, so any task string maps to an embedding without a tokenizer) — plus
-a fused token z_VLA (an MLP over all of them).
+keypoint positions localise the object, as in Diffusion Policy), `observation.state`, the hand history,
+`observation.environment_state` when the dataset has it (the objects' poses, as LeRobot's ACT and Diffusion
+Policy read it) and the instruction (a bag of hashed words, so any task string maps to an embedding
+without a tokenizer) — plus a fused token z_VLA (an MLP over all of them).
 
 Hosted Stage-1 expert (π0's layout, shrunk): one token per chunk step, built from the noisy action and
 the flow time (sinusoidal embedding, fused by an MLP as π0's `action_time_mlp`), appended to the context
@@ -19,6 +20,7 @@ import torch
 import torch.nn.functional as F
 from lerobot.policies.common.vla_utils import create_sinusoidal_pos_embedding
 from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
+from lerobot.utils.constants import OBS_ENV_STATE
 from torch import Tensor, nn
 
 from lerobot_index.configuration_index import HAND_HISTORY_KEY
@@ -123,8 +125,10 @@ class TinyBackbone(IndexBackbone):
         hist = config.input_features.get(HAND_HISTORY_KEY)
         self.state_mlp = mlp([state.shape[0], d, d]) if state is not None else None
         self.hist_mlp = mlp([hist.shape[0], d, d]) if hist is not None else None
+        env = config.input_features.get(OBS_ENV_STATE) if config.use_environment_state else None
+        self.env_state_mlp = mlp([env.shape[0], d, d]) if env is not None else None
         self.task_embedding = nn.EmbeddingBag(self.vocab_size, d, mode="mean")
-        n_tokens = len(self.image_keys) + 1 + (state is not None) + (hist is not None)
+        n_tokens = len(self.image_keys) + 1 + sum(m is not None for m in (state, hist, env))
         self.modality_embedding = nn.Parameter(torch.zeros(n_tokens + 1, d))
         self.fuse = mlp([n_tokens * d, 2 * d, d])
         self.expert = TinyActionExpert(config, expert_dim) if expert_dim else None
@@ -141,6 +145,8 @@ class TinyBackbone(IndexBackbone):
             tokens.append(self.state_mlp(batch[STATE_KEY]))
         if self.hist_mlp is not None:
             tokens.append(self.hist_mlp(batch[HAND_HISTORY_KEY]))
+        if self.env_state_mlp is not None:
+            tokens.append(self.env_state_mlp(batch[OBS_ENV_STATE]))
         bsz = tokens[0].shape[0]
         task = batch.get("task")
         tasks = [task] * bsz if task is None or isinstance(task, str) else list(task)
