@@ -118,8 +118,12 @@ over training seeds is wide. The misses cluster at cubes placed at world x > 1.5
 where the expert succeeds. Learning rates of 5e-4 (5 of 20), ±4-pixel frame shifts (5 and 2 of 20 with
 training seeds 0 and 1), 60 demos (1 of 20), a 25° global camera (6 of 20) and 3000 + 2000 updates at batch
 32 (0 of 20) did not close that gap (README, "Where it fails"). Reading samples in the training process
-(`--num_workers=0`, this commit) trains in 9.6 instead of 16.7 min; its fresh-clone run, the same updates on
-batches in another order, lifted the cube twice (reach 4): another draw of the same wide spread."""
+(`--num_workers=0`) trains in 9.6 instead of 16.7 min; its fresh-clone run, the same updates on batches in
+another order, lifted the cube twice (reach 4): another draw of the same wide spread.
+With the cube's pose as an input (`convert --environment-state`, this commit's demo) the same budget grasped
+16 of 20 and lifted 5, and with the 5x learning rates of `_train_flags` it lifted 9 (grasp 15): the image
+encoder's poor localisation was the gap; the remaining misses grasp the cube off-centre and hold it on the
+table."""
 
 
 def scale(quick: bool) -> Scale:
@@ -175,6 +179,12 @@ def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
         # the per-column chunk query of `lerobot_compat`; benchmarks/results/delta_query.json)
         "--num_workers=0",
         "--seed=0",
+        # 1500 + 1000 updates is a short schedule: 5x the default learning rates (after 100 warm-up steps)
+        # lifted the cube 9 times in 20 against 5 (benchmarks/results/demo_variants.json)
+        "--policy.lr=5e-4",
+        "--policy.backbone_lr=5e-4",
+        "--policy.decoder_lr=5e-4",
+        "--policy.scheduler_warmup_steps=100",
     ]
 
 

@@ -70,6 +70,18 @@ def test_demo_quick_report_numbers_agree_with_the_per_episode_records(demo_dir):
     assert outcomes["task"] == pooled["task"]
 
 
+def test_demo_policy_is_trained_on_the_cube_pose_from_its_dataset(demo_dir):
+    info = json.loads((demo_dir / "convert" / "dataset" / "meta" / "info.json").read_text())
+    assert info["features"]["observation.environment_state"]["names"][:3] == [
+        "cube_pos_0",
+        "cube_pos_1",
+        "cube_pos_2",
+    ]
+    stage2 = demo_dir / "train_stage2" / "train" / "checkpoints" / "last" / "pretrained_model"
+    config = json.loads((stage2 / "config.json").read_text())
+    assert config["use_environment_state"] and "observation.environment_state" in config["input_features"]
+
+
 def test_demo_rerun_skips_finished_stages(demo_dir):
     main(["demo", "--quick", "--output-dir", str(demo_dir)])
     report = json.loads((demo_dir / "report.json").read_text())
