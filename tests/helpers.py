@@ -117,7 +117,11 @@ def make_act_checkpoint(directory: Path, image_size: int = 64) -> Path:
         pretrained_backbone_weights=None,  # ImageNet weights live on an unreachable host
         push_to_hub=False,
     )
-    config.input_features = {k: f for k, f in features.items() if f.type is not FeatureType.ACTION}
+    # cameras and proprioception only: the task-sized environment state would tie it to the task it was
+    # built for (the eval tests run it on Lift and Stack)
+    config.input_features = {
+        k: f for k, f in features.items() if f.type not in (FeatureType.ACTION, FeatureType.ENV)
+    }
     config.output_features = {k: f for k, f in features.items() if f.type is FeatureType.ACTION}
     policy = ACTPolicy(config)
     pre, post = make_pre_post_processors(config, dataset_stats=None)

@@ -84,10 +84,11 @@ class CompareConfig:
     """Rendered camera size of the dataset and the eval env (the policies' own resizes are overrides)."""
     aperture: str = "signed"
     """Aperture γ is calibrated in (see `lerobot-index convert`)."""
-    environment_state: bool = True
+    environment_state: bool = False
     """Convert with `observation.environment_state` (robosuite's object-state), which every run then reads:
-    ACT and Diffusion Policy natively, InDex's tiny backbone as a context token. The same inputs for all,
-    as in the demo; False: cameras and proprioception only."""
+    ACT and Diffusion Policy natively, InDex's tiny backbone as a context token, as in the demo. Single-task
+    configurations only: its size differs per task (Lift 13, Stack 29), and one dataset has one size (the
+    converter reports the other task's episodes). False: cameras and proprioception, as the paper."""
     device: str = "cpu"
     """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
     seed: int = 0
