@@ -396,19 +396,28 @@ class DexSim:
 
         The task objects' world poses (position m, quaternion xyzw) and their offsets to each gripper, in
         the order robosuite concatenates them (`object_state_names`); what robomimic stores as `obs/object`.
-        Recomputed from the state (force_update), so a converter replaying states and the env stepping
-        get the same values.
+        Computed from the state by robosuite's sensor functions, as `_get_observations(force_update=True)`
+        would, but without touching the observables: forcing them marks them sampled, so the observation
+        robosuite's next `step()` returns would lag (measured: it changed the Stack expert's episodes).
         """
-        return self.env._get_observations(force_update=True)[OBJECT_STATE].astype(np.float32)
+        values = self._object_sensor_values()
+        return np.concatenate([np.ravel(v) for v in values.values()]).astype(np.float32)
 
     def object_state_names(self) -> list[str]:
         """One name per `object_state()` value: `<robosuite observable>_<index>`."""
-        obs = self.env._get_observations(force_update=True)
-        parts = [n for n, o in self.env._observables.items() if o.modality == "object" and n in obs]
-        names = [f"{n}_{i}" for n in parts for i in range(np.size(obs[n]))]
-        if len(names) != obs[OBJECT_STATE].size:  # robosuite changed how it builds the modality
-            raise RuntimeError(f"{len(names)} object observable values for {obs[OBJECT_STATE].size}")
-        return names
+        return [f"{n}_{i}" for n, v in self._object_sensor_values().items() for i in range(np.size(v))]
+
+    def _object_sensor_values(self) -> dict[str, np.ndarray]:
+        # Every active sensor in robosuite's order: object sensors read robot ones (eef_pos) from the cache.
+        cache: dict[str, np.ndarray] = {}
+        values: dict[str, np.ndarray] = {}
+        for name, observable in self.env._observables.items():
+            if not (observable.is_enabled() and observable.is_active()):
+                continue
+            cache[name] = np.array(observable._sensor(cache))
+            if observable.modality == "object":
+                values[name] = cache[name]
+        return values
 
     # ---- stepping ------------------------------------------------------------------------------------------
     def hold_vector(self) -> np.ndarray:

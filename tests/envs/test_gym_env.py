@@ -59,6 +59,31 @@ def test_environment_state_holds_the_cube_s_world_position_and_its_offset_from_t
     np.testing.assert_allclose(offset, cube - grip, atol=1e-6)  # robosuite: cube minus grip site
 
 
+def test_environment_state_is_robosuite_s_object_state_observation(env):
+    obs, _ = env.reset(seed=6)
+    forced = env.sim.env._get_observations(force_update=True)["object-state"]
+    np.testing.assert_allclose(obs["environment_state"], forced, atol=1e-6)
+
+
+def test_reading_the_environment_state_leaves_robosuite_s_step_observations_unchanged():
+    from lerobot_index.envs.dex_sim import DexSim, SimConfig
+
+    sim = DexSim(SimConfig(task="Stack"))
+    try:
+        runs = []
+        for read in (False, True):
+            sim.reset(seed=3)
+            observed = []
+            for _ in range(4):
+                if read:
+                    sim.object_state()
+                observed.append(sim.step(sim.hold_vector())["object-state"])
+            runs.append(np.stack(observed))
+        np.testing.assert_array_equal(runs[0], runs[1])
+    finally:
+        sim.close()
+
+
 def test_right_hand_starts_clear_of_the_table(env):
     env.reset(seed=0)
     assert env.sim.fingertips_world()[:, 2].min() > 0.81  # table top at 0.80 m
