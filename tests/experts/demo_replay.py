@@ -24,7 +24,9 @@ class DemoReplay:
 
 def collect_and_replay(task: str, hand: str, seed: int, folder: Path) -> DemoReplay:
     path = folder / f"{task}_{hand}.hdf5"
-    summary = collect(task, hand, episodes=1, out=path, seed=seed, progress=False)
+    # Up to 10 seeds: contact-rich episodes differ between CPUs (MuJoCo's float paths), so the first
+    # successful seed does too (Stack from seed 4: seed 4 on one machine, none of 4-6 on another).
+    summary = collect(task, hand, episodes=1, out=path, seed=seed, progress=False, max_attempts=10)
     assert summary["demos"] == 1, f"no successful {task} demo from seed {seed} on"
     with h5py.File(path) as f:
         demo = f["data"]["demo_1"]
