@@ -26,8 +26,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless
 BASE_FRAME = "robot0_base"
 OSC_FRAME_SITE = "robot0_right_center"
 ROBOT = "GR1FixedLowerBody"
-OBJECT_STATE = "object-state"
-"""robosuite's observable that concatenates every observable of the "object" modality."""
 HAND_GRIPPERS = {
     "fdh6": ("FourierRightHand", "FourierLeftHand"),
     "inspire": ("InspireRightHand", "InspireLeftHand"),
@@ -398,7 +396,7 @@ class DexSim:
         the order robosuite concatenates them (`object_state_names`); what robomimic stores as `obs/object`.
         Computed from the state by robosuite's sensor functions, as `_get_observations(force_update=True)`
         would, but without touching the observables: forcing them marks them sampled, so the observation
-        robosuite's next `step()` returns would lag (measured: it changed the Stack expert's episodes).
+        robosuite's next `step()` returns would lag (measured: up to 8e-3 in Stack's object-state).
         """
         values = self._object_sensor_values()
         return np.concatenate([np.ravel(v) for v in values.values()]).astype(np.float32)
