@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot.configs.types import FeatureType
 from lerobot.utils.constants import ACTION
 from tqdm import tqdm
 
@@ -120,6 +121,9 @@ def evaluate_policy(settings: EvalSettings) -> dict:
 
     import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
 
+    policy_cfg = PreTrainedConfig.from_pretrained(Path(settings.policy_path).resolve())
+    for task in settings.tasks:
+        check_policy_reads_env(policy_cfg, _env_config(settings, policy_cfg, task), settings.policy_path)
     out = Path(settings.output_dir)
     (out / "videos").mkdir(parents=True, exist_ok=True)
     jobs = [(task, i) for task in settings.tasks for i in range(settings.n_episodes)]
@@ -135,11 +139,49 @@ def evaluate_policy(settings: EvalSettings) -> dict:
 
     summary = summarize(episodes, settings.tasks)
     summary["settings"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(settings).items()}
-    summary["policy_type"] = PreTrainedConfig.from_pretrained(Path(settings.policy_path).resolve()).type
+    summary["policy_type"] = policy_cfg.type
     (out / "episodes.json").write_text(json.dumps(episodes) + "\n")
     (out / "funnel.json").write_text(json.dumps(summary, indent=2) + "\n")
     logger.info("eval written to %s", out)
     return summary
+
+
+def _env_config(settings: EvalSettings, policy_cfg, task: str):
+    from lerobot_index.envs.configs import RobosuiteDexEnvConfig
+
+    return RobosuiteDexEnvConfig(
+        task=task,
+        hand=settings.hand,
+        image_size=_image_size(policy_cfg),
+        episode_length=settings.episode_length,
+        **settings.env_overrides,
+    )
+
+
+def check_policy_reads_env(policy_cfg, env_cfg, policy_path) -> None:
+    """Fail before any rollout if the policy reads a vector the env gives in another size (or not at all).
+
+    A policy trained with one task's environment state (Lift: 13 values) evaluated on another task (Stack: 29)
+    would otherwise die mid-rollout in a matrix product. Cameras are exempt: the env renders them at the
+    policy's size.
+    """
+    mapped = env_cfg.features_map
+    env_features = {mapped[k]: f for k, f in env_cfg.features.items() if k in mapped}
+    for key, feature in policy_cfg.input_features.items():
+        if feature.type is FeatureType.VISUAL:
+            continue
+        given = env_features.get(key)
+        if given is None:
+            raise ValueError(
+                f"policy {policy_path} reads {key!r}, which the {env_cfg.type} {env_cfg.task} env does not "
+                f"give (it gives {sorted(env_features)})"
+            )
+        if tuple(given.shape) != tuple(feature.shape):
+            raise ValueError(
+                f"policy {policy_path} reads {key!r} of shape {tuple(feature.shape)}, but the {env_cfg.type} "
+                f"{env_cfg.task} env gives shape {tuple(given.shape)}; a policy trained on one task's "
+                f"environment state cannot run on a task whose state has another size"
+            )
 
 
 def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[dict]:
@@ -151,7 +193,6 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
     from lerobot.utils.io_utils import write_video
 
     import lerobot_index  # noqa: F401  (also in a spawned worker)
-    from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 
     if settings.torch_threads is not None:
         torch.set_num_threads(settings.torch_threads)
@@ -168,13 +209,7 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
     episodes: list[dict] = []
     policy = preprocessor = postprocessor = None
     for task in dict.fromkeys(task for task, _ in jobs):
-        env_cfg = RobosuiteDexEnvConfig(
-            task=task,
-            hand=settings.hand,
-            image_size=_image_size(policy_cfg),
-            episode_length=settings.episode_length,
-            **settings.env_overrides,
-        )
+        env_cfg = _env_config(settings, policy_cfg, task)
         if policy is None:
             policy = make_policy(policy_cfg, env_cfg=env_cfg)
             policy.eval()

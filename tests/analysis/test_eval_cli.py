@@ -35,3 +35,37 @@ def test_global_camera_fovy_flag_renders_the_global_camera_at_that_field_of_view
     monkeypatch.setattr(DexSim, "render_camera", recording_render)
     _first_hand_state(index_checkpoint, tmp_path / "zoom", "--global-camera-fovy", "25")
     assert fovy_by_camera == {"agentview": {25.0}, "robot0_eye_in_right_hand": {None}}
+
+
+def _checkpoint_reading_lift_environment_state(directory):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.policies.factory import make_pre_post_processors
+    from lerobot.utils.constants import OBS_ENV_STATE
+
+    from lerobot_index.envs.tasks import get_task
+    from lerobot_index.modeling_index import IndexPolicy
+    from tests.policy.factories import small_config
+
+    config = small_config()
+    lift_size = get_task("Lift").object_state_dim
+    config.input_features[OBS_ENV_STATE] = PolicyFeature(FeatureType.ENV, (lift_size,))
+    policy = IndexPolicy(config)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=None)
+    for part in (policy, pre, post):
+        part.save_pretrained(directory)
+    return directory
+
+
+def test_eval_of_a_policy_whose_environment_state_has_another_task_size_fails_before_any_rollout(
+    tmp_path, monkeypatch
+):
+    import pytest
+
+    from lerobot_index.analysis import evaluate
+
+    checkpoint = _checkpoint_reading_lift_environment_state(tmp_path / "lift_policy")
+    monkeypatch.setattr(evaluate, "_run_episodes", lambda *a: pytest.fail("a rollout started"))
+    args = ["eval", "--policy-path", str(checkpoint), "--output-dir", str(tmp_path / "out")]
+    args += ["--tasks", "Stack", "--n-episodes", "1", "--device", "cpu"]
+    with pytest.raises(ValueError, match=r"observation\.environment_state.*\(13,\).*Stack.*\(29,\)"):
+        main(args)
