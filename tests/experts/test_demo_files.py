@@ -14,7 +14,6 @@ from lerobot_index.envs.gym_env import RobosuiteDexEnv
 from lerobot_index.experts.collect import collect
 from lerobot_index.experts.demo_hdf5 import COMPLETE_MARK
 from lerobot_index.experts.replay import env_from_file, replay_actions
-from tests.experts.test_expert_replays import MAX_QPOS_DRIFT
 
 CLI = Path(sys.executable).with_name("lerobot-index")
 
@@ -52,10 +51,25 @@ def test_replaying_the_recorded_actions_reproduces_states_and_success(lift_file)
         env = env_from_file(f)
         for name in f["data"]:
             errors, success = replay_actions(env, f["data"][name])
-            assert errors[0] == 0.0  # the first state is set exactly
             assert success
-            # open-loop action replay drifts (MuJoCo's solver warm start is not in the flattened state)
-            assert errors.max() < MAX_QPOS_DRIFT
+            assert errors.max() == 0.0  # every recorded configuration, bit-exact on the recording machine
+        env.close()
+
+
+def test_the_stored_model_compiles_to_the_simulated_model():
+    import mujoco
+
+    from lerobot_index.experts.episodes import make_expert_env, run_expert_episode
+
+    env = make_expert_env("Stack")
+    try:
+        recording = run_expert_episode(env, seed=0, max_steps=1)
+        simulated = env.sim.env.sim.model._model
+        rebuilt = mujoco.MjModel.from_xml_string(recording.model_file)
+        fields = ("body_mass", "body_inertia", "body_ipos", "dof_armature", "geom_friction")
+        for name in fields:
+            np.testing.assert_array_equal(getattr(rebuilt, name), getattr(simulated, name), err_msg=name)
+    finally:
         env.close()
 
 

@@ -1,6 +1,5 @@
 """The scripted NutAssemblyRound expert's demo, replayed the way robosuite's player replays it."""
 
-import numpy as np
 import pytest
 
 from tests.experts.demo_replay import collect_and_replay
@@ -16,13 +15,10 @@ def nut_replay(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_a_scripted_nut_assembly_demo_replays_from_its_recorded_state_with_bounded_drift(nut_replay):
+def test_a_scripted_nut_assembly_demo_replays_every_recorded_configuration_exactly(nut_replay):
     summary, seed, errors = nut_replay.summary, nut_replay.seed, nut_replay.errors
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
-    assert errors[0] == 0.0  # the first state is set exactly
-    # open-loop replay drifts (MuJoCo's warm start is not in the flattened state); measured on this demo
-    # (304 steps): median configuration error 0.043, max 0.20 (rad / m, where the nut is let go)
-    assert np.median(errors) < 0.1 and errors.max() < 0.5
+    assert errors.max() == 0.0  # 304 steps, bit-exact on the recording machine
 
 
 @pytest.mark.slow
