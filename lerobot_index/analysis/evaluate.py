@@ -117,6 +117,7 @@ def _step_callback(records: list, vec, skip_renders: bool):
 
 def evaluate_policy(settings: EvalSettings) -> dict:
     """Run the evaluation; writes `episodes.json`, `funnel.json` and videos under `settings.output_dir`."""
+    import lerobot.policies.factory  # noqa: F401  registers LeRobot's policy types (ACT, Diffusion, ...)
     from lerobot.configs.policies import PreTrainedConfig
 
     import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin

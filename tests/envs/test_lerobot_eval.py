@@ -57,3 +57,15 @@ def test_index_eval_writes_per_episode_funnel_records_and_videos(act_checkpoint,
     assert summary["per_task"]["Lift"]["counts"]["episodes"] == 2
     assert (tmp_path / episodes[0]["video"]).stat().st_size > 1000 and "video" not in episodes[1]
     assert json.loads((tmp_path / "funnel.json").read_text())["pooled"]["counts"]["episodes"] == 2
+
+
+@pytest.mark.slow
+def test_index_eval_command_loads_a_lerobot_act_checkpoint_in_a_fresh_process(act_checkpoint, tmp_path):
+    # a fresh process has registered no LeRobot policy type until something imports them
+    cmd = [str(LEROBOT_EVAL.with_name("lerobot-index")), "eval", "--policy-path", str(act_checkpoint)]
+    cmd += ["--output-dir", str(tmp_path), "--n-episodes", "1", "--episode-length", "2", "--max-videos", "0"]
+    run = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=600, env={**os.environ, "HF_HUB_OFFLINE": "1"}
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert json.loads((tmp_path / "funnel.json").read_text())["policy_type"] == "act"
