@@ -166,8 +166,9 @@ def check_policy_reads_env(policy_cfg, env_cfg, policy_path) -> None:
     would otherwise die mid-rollout in a matrix product. Cameras are exempt: the env renders them at the
     policy's size.
     """
-    mapped = env_cfg.features_map
-    env_features = {mapped[k]: f for k, f in env_cfg.features.items() if k in mapped}
+    from lerobot.envs.utils import env_to_policy_features
+
+    env_features = env_to_policy_features(env_cfg)
     for key, feature in policy_cfg.input_features.items():
         if feature.type is FeatureType.VISUAL:
             continue
