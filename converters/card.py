@@ -4,6 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+ENVIRONMENT_STATE_TEXT = {
+    "object": "; `observation.environment_state` = robosuite's `object-state` observable (the task objects' "
+    "world poses and their offsets to each gripper), recomputed from each recorded state.",
+    "task": "; `observation.environment_state` = the task-agnostic state (object position, quaternion xyzw, "
+    "reach vector from the hand's grasp point, goal position, object-to-goal; base frame, m), recomputed "
+    "from each recorded state.",
+}
+"""Card text per `--environment-state` layout."""
+
 
 def provenance_markdown(report: dict, calibration: dict | None = None) -> str:
     lines = [
@@ -28,12 +37,7 @@ def provenance_markdown(report: dict, calibration: dict | None = None) -> str:
         "vector relative to palm-down, 6 measured hand joints]; `observation.hand_history` = the last 3 hand "
         "joint states; `index.gamma` / `index.aperture` = grasp intent γ and the virtual aperture of the "
         "commanded hand pose (not policy features)"
-        + (
-            "; `observation.environment_state` = robosuite's `object-state` observable (the task objects' "
-            "world poses and their offsets to each gripper), recomputed from each recorded state."
-            if report.get("options", {}).get("environment_state")
-            else "."
-        ),
+        + (ENVIRONMENT_STATE_TEXT.get(report.get("options", {}).get("environment_state"), ".")),
     ]
     if calibration:
         bounds = ", ".join(

@@ -79,10 +79,13 @@ class ConvertOptions:
     the camera's own. The `robosuite_dex` env renders with the same defaults, so a policy trained on the
     result is evaluated on the frames it was trained on. robosuite recordings only (robomimic images are
     already rendered)."""
-    environment_state: bool = False
-    """Also write `observation.environment_state`: robosuite's `object-state` observable (the task objects'
-    poses and their offsets to each gripper), recomputed from each recorded state; robomimic files: their
-    stored `obs/object`. Policies trained on it read the object pose instead of localising it from pixels."""
+    environment_state: str | None = None
+    """Also write `observation.environment_state` in this layout, recomputed from each recorded state:
+    "object" = robosuite's `object-state` observable (the task objects' poses and their offsets to each
+    gripper; its size differs per task; robomimic files: their stored `obs/object`), "task" = the 16
+    task-agnostic values of `TASK_STATE_NAMES` (object pose, reach vector, goal, object-to-goal; the same on
+    every task, so one dataset can mix tasks; robosuite recordings only). None: not written. Policies
+    trained on it read the object pose instead of localising it from pixels."""
     hand: str | None = None
     """Hand model id; None = from the recording's gripper (FourierRightHand -> fdh6, InspireRightHand ->
     inspire)."""
@@ -149,16 +152,16 @@ def _close_readers() -> None:
     _READERS.clear()
 
 
-def _episode_arrays(reader, kind: str, demo: h5py.Group, environment_state: bool):
+def _episode_arrays(reader, kind: str, demo: h5py.Group, environment_state: str | None):
     """(observation.state, 12-D action, environment state or None, frame iterator) of one demo."""
     if kind == ROBOSUITE:
         states, actions = reader.read_demo(demo)
         reader.load(demo, states)
         obs_state, physical = reader.kinematics(states, actions)
-        env_state = reader.object_states(states) if environment_state else None
+        env_state = reader.object_states(states, environment_state) if environment_state else None
         return obs_state, physical, env_state, reader.frames(states)
     data = reader.read_demo(demo)
-    env_state = reader.object_states(demo, data["length"]) if environment_state else None
+    env_state = reader.object_states(demo, data["length"], environment_state) if environment_state else None
     return data["state"], data["action"], env_state, reader.frames(demo, data["images"], data["length"])
 
 
@@ -180,7 +183,7 @@ def convert_episode(job: dict, on_frame=None) -> dict:
         )
         with h5py.File(ep.file, "r") as f:
             obs_state, action, env_state, frames = _episode_arrays(
-                reader, ep.kind, f["data"][ep.demo], ENV_STATE_KEY in job["features"]
+                reader, ep.kind, f["data"][ep.demo], job["environment_state"]
             )
             aperture = np.asarray(hand.aperture(action[:, 6:12].astype(np.float64), job["aperture"]))
             numeric = {
@@ -287,10 +290,13 @@ class Converter:
                         PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
                     )
                     if self.opt.environment_state and env_state_names is None:
-                        env_state_names = self._env_state_names(reader, f["data"][demo])
+                        env_state_names = self._env_state_names(
+                            reader, f["data"][demo], self.opt.environment_state
+                        )
         if self.opt.environment_state and planned and env_state_names is None:
             raise SystemExit(
-                "--environment-state: no episode has an environment state (robomimic: obs/object)"
+                f"--environment-state {self.opt.environment_state}: no episode has an environment state "
+                "(robomimic: obs/object, and only in the 'object' layout)"
             )
         if self.opt.workers > 1:
             _close_readers()  # workers build their own; free this process's simulators
@@ -388,11 +394,11 @@ class Converter:
         return shapes
 
     @staticmethod
-    def _env_state_names(reader, demo: h5py.Group) -> list[str] | None:
+    def _env_state_names(reader, demo: h5py.Group, layout: str) -> list[str] | None:
         """Names of the environment-state values, from the first episode that has them (None: this one has
         not; it is reported when it is converted, as is any whose size differs)."""
         try:
-            return reader.object_state_names(demo)
+            return reader.object_state_names(demo, layout)
         except EpisodeError:
             return None
 
@@ -416,6 +422,7 @@ class Converter:
                     "repo_id": self.opt.repo_id,
                     "fps": plan["fps"],
                     "features": plan["features"],
+                    "environment_state": self.opt.environment_state,
                     "robot_type": plan["robot_type"],
                 }
             )

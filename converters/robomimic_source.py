@@ -25,6 +25,7 @@ from lerobot_index.converters.sources import SourceFile, check_lengths, check_ra
 from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.dex_sim import PALM_DOWN
+from lerobot_index.envs.tasks import check_environment_state
 from lerobot_index.intent import get_hand_model
 
 HAND_SLICE_BY_ACTION_DIM = {12: (6, 12), 30: (18, 24)}
@@ -146,8 +147,14 @@ class RobomimicReader:
             )
         return qpos[:, [names.index(j) for j in self.hand.joint_names]]
 
-    def object_states(self, demo: h5py.Group, length: int) -> np.ndarray:
+    def object_states(self, demo: h5py.Group, length: int, layout: str = "object") -> np.ndarray:
         """The stored `obs/object` (robosuite's `object-state` as robomimic records it), (T, n) float32."""
+        if check_environment_state(layout) != "object":
+            raise EpisodeError(
+                "obs/object",
+                f"environment_state={layout!r} is computed from simulator states; robomimic files store only "
+                "robosuite's object-state (use environment_state='object')",
+            )
         try:
             values = read_numeric(demo["obs"], "object", 2)
         except EpisodeError as err:
@@ -156,9 +163,10 @@ class RobomimicReader:
             raise EpisodeError("obs/object", f"{len(values)} steps for {length} actions")
         return values.astype(np.float32)
 
-    def object_state_names(self, demo: h5py.Group) -> list[str]:
+    def object_state_names(self, demo: h5py.Group, layout: str = "object") -> list[str]:
         """`object_<index>`: robomimic does not record which observables `obs/object` concatenates."""
-        return [f"object_{i}" for i in range(self.object_states(demo, len(demo["actions"])).shape[1])]
+        values = self.object_states(demo, len(demo["actions"]), layout)
+        return [f"object_{i}" for i in range(values.shape[1])]
 
     def frames(
         self, demo: h5py.Group, images: dict[str, str], length: int

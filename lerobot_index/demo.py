@@ -149,7 +149,7 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
         use_videos=False,
         # The cube's pose as a policy input: the tiny image encoder, trained from scratch on 30 demos, does
         # not localise a 3-pixel cube well enough to reach it (README, "Where it fails")
-        environment_state=True,
+        environment_state="object",
         aperture="signed",
         workers=1 if quick else 2,
         resume=True,  # a rerun after an interruption continues it

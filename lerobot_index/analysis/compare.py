@@ -84,11 +84,12 @@ class CompareConfig:
     """Rendered camera size of the dataset and the eval env (the policies' own resizes are overrides)."""
     aperture: str = "signed"
     """Aperture γ is calibrated in (see `lerobot-index convert`)."""
-    environment_state: bool = False
-    """Convert with `observation.environment_state` (robosuite's object-state), which every run then reads:
-    ACT and Diffusion Policy natively, InDex's tiny backbone as a context token, as in the demo. Single-task
-    configurations only: its size differs per task (Lift 13, Stack 29), and one dataset has one size (the
-    converter reports the other task's episodes). False: cameras and proprioception, as the paper."""
+    environment_state: str | None = None
+    """Convert with `observation.environment_state` in this layout, which every run then reads (ACT and
+    Diffusion Policy natively, InDex's tiny backbone as a context token) and the eval env gives: "task" =
+    the 16 task-agnostic values (object pose, reach, goal; the same on every task, so one dataset holds
+    several tasks), "object" = robosuite's `object-state` (single-task configurations only: its size differs
+    per task). None: cameras and proprioception only, as the paper."""
     device: str = "cpu"
     """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
     seed: int = 0

@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 import torch
 from lerobot.configs.types import FeatureType
-from lerobot.utils.constants import ACTION
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from tqdm import tqdm
 
 from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
 from lerobot_index.envs.funnel import pooled_funnel
+from lerobot_index.envs.tasks import TASK_STATE_NAMES
 
 logger = logging.getLogger(__name__)
 GAMMA_ATTR = "last_gamma_chunk"
@@ -147,15 +148,23 @@ def evaluate_policy(settings: EvalSettings) -> dict:
     return summary
 
 
+def environment_state_layout(policy_cfg) -> str:
+    """The env's `environment_state` layout a policy reads: "task" when it reads the 16 task-agnostic values
+    (no task's robosuite `object-state` has 16: Lift 13, Stack 29, PickPlaceCan / Nut 21), else "object"."""
+    feature = policy_cfg.input_features.get(OBS_ENV_STATE)
+    return "task" if feature is not None and tuple(feature.shape) == (len(TASK_STATE_NAMES),) else "object"
+
+
 def _env_config(settings: EvalSettings, policy_cfg, task: str):
     from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 
+    overrides = {"environment_state": environment_state_layout(policy_cfg), **settings.env_overrides}
     return RobosuiteDexEnvConfig(
         task=task,
         hand=settings.hand,
         image_size=_image_size(policy_cfg),
         episode_length=settings.episode_length,
-        **settings.env_overrides,
+        **overrides,
     )
 
 

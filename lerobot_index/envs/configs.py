@@ -64,6 +64,10 @@ class RobosuiteDexEnvConfig(EnvConfig):
     """Waist yaw held during the episode (rad); None = the task's default."""
     torso_pitch: float | None = None
     """Waist pitch (forward lean) held during the episode (rad); None = the task's default."""
+    environment_state: str = "object"
+    """Layout of `observation.environment_state`: "object" (robosuite's `object-state`, task-specific size)
+    or "task" (16 task-agnostic values, the same on every task). Evaluate with the layout the dataset was
+    converted with (`lerobot-index convert --environment-state`)."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -73,7 +77,10 @@ class RobosuiteDexEnvConfig(EnvConfig):
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(12,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(12,)),
             HAND_HISTORY_KEY: PolicyFeature(type=FeatureType.STATE, shape=(18,)),
-            ENV_STATE_KEY: PolicyFeature(type=FeatureType.ENV, shape=(get_task(self.task).object_state_dim,)),
+            ENV_STATE_KEY: PolicyFeature(
+                type=FeatureType.ENV,
+                shape=(get_task(self.task).environment_state_dim(self.environment_state),),
+            ),
             "pixels/global": PolicyFeature(type=FeatureType.VISUAL, shape=size),
             "pixels/wrist": PolicyFeature(type=FeatureType.VISUAL, shape=size),
         }
@@ -108,6 +115,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "wrist_camera_fovy": self.wrist_camera_fovy,
             "fast_render": self.fast_render,
             "ready_hand": self.ready_hand,
+            "environment_state": self.environment_state,
             "terminate_on_success": self.terminate_on_success,
             "grasp_hold_steps": self.grasp_hold_steps,
             "torso_yaw": self.torso_yaw,

@@ -65,6 +65,49 @@ this reference to the current orientation. Working poses sit near the reference,
 flip at pi that the absolute orientation (~178 degrees from the base frame) would sit right next to."""
 
 
+LIFT_GOAL_CLEARANCE = 0.06
+"""Lift's goal: the cube's origin this high over the table top (robosuite counts it lifted above 0.04)."""
+NUT_GOAL_HEIGHT = 0.02
+"""NutAssemblyRound's goal: the nut's origin on the peg's axis this high over the table top (robosuite's
+`on_peg` wants it within 3 cm of the axis and under 5 cm)."""
+
+
+def _lift_goal(env) -> np.ndarray:
+    goal = env.sim.data.body_xpos[env.cube_body_id].copy()
+    goal[2] = env.model.mujoco_arena.table_offset[2] + LIFT_GOAL_CLEARANCE
+    return goal
+
+
+def _stack_goal(env) -> np.ndarray:
+    # cubeA's centre resting on cubeB's top face (robosuite box sizes are half-extents)
+    top = env.sim.data.body_xpos[env.cubeB_body_id].copy()
+    top[2] += env.cubeA.size[2] + env.cubeB.size[2]
+    return top
+
+
+def _pick_place_goal(env) -> np.ndarray:
+    # robosuite's own target placement in the object's bin (what its staged rewards aim at) is on the bin's
+    # floor; the object's origin rests above it by its bottom offset
+    goal = np.array(env.target_bin_placements[env.object_id], dtype=np.float64)
+    goal[2] -= env.objects[env.object_id].bottom_offset[2]
+    return goal
+
+
+def _nut_goal(env) -> np.ndarray:
+    goal = env.sim.data.body_xpos[env.peg2_body_id].copy()
+    goal[2] = env.table_offset[2] + NUT_GOAL_HEIGHT
+    return goal
+
+
+_GOALS = {
+    "Lift": _lift_goal,
+    "Stack": _stack_goal,
+    "PickPlaceCan": _pick_place_goal,
+    "NutAssemblyRound": _nut_goal,
+}
+"""Task -> the world position the task object's origin must reach for success."""
+
+
 def refresh_controllers(env) -> None:
     """Re-read every controller's joint state from the sim state just set, and re-aim its goal there.
 
@@ -404,6 +447,25 @@ class DexSim:
     def object_state_names(self) -> list[str]:
         """One name per `object_state()` value: `<robosuite observable>_<index>`."""
         return [f"{n}_{i}" for n, v in self._object_sensor_values().items() for i in range(np.size(v))]
+
+    def task_state(self) -> np.ndarray:
+        """The task-agnostic environment state: the same `TASK_STATE_NAMES` for every task (float32).
+
+        robosuite's `object-state` differs in size and meaning between tasks (Lift 13 values, Stack 29), so
+        one policy over several tasks cannot read it; this vector describes any pick-and-place task the same
+        way, in the base frame: the task object's position (m) and quaternion (x, y, z, w, robosuite's
+        order), the reach vector (object reach point minus the hand's grasp point, the funnel's reach
+        distance), the goal position (where the object's origin must go, `_GOALS`) and goal minus object.
+        """
+        data = self.env.sim.data
+        t_base, r_base = self.base_pose()
+        to_base = r_base.T
+        obj = to_base @ (data.xpos[self.object_body_id] - t_base)
+        quat_wxyz = data.xquat[self.object_body_id]
+        quat = Rotation.from_matrix(to_base @ Rotation.from_quat(quat_wxyz, scalar_first=True).as_matrix())
+        reach = to_base @ (self.object_point() - self.grasp_point())
+        goal = to_base @ (_GOALS[self.task.name](self.env) - t_base)
+        return np.concatenate([obj, quat.as_quat(), reach, goal, goal - obj]).astype(np.float32)
 
     def _object_sensor_values(self) -> dict[str, np.ndarray]:
         # Every active sensor in robosuite's order: object sensors read robot ones (eef_pos) from the cache.

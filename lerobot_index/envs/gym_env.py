@@ -1,9 +1,10 @@
 """`RobosuiteDexEnv`: a gymnasium env of one task, speaking the data contract, for LeRobot's eval loop.
 
 Observation: `pixels/{global,wrist}` (HWC uint8, upright), `agent_pos` (12-D state), `hand_history` (18-D:
-the last 3 measured hand states, oldest first, edge-padded at reset), `environment_state` (robosuite's
-`object-state`: the task objects' poses, for policies trained on datasets converted with it; LeRobot maps
-it to `observation.environment_state`). Action: the 12-D physical action.
+the last 3 measured hand states, oldest first, edge-padded at reset), `environment_state` (layout
+"object": robosuite's `object-state`, the task objects' poses; layout "task": the 16 task-agnostic values of
+`TASK_STATE_NAMES`; for policies trained on datasets converted with that layout; LeRobot maps it to
+`observation.environment_state`). Action: the 12-D physical action.
 `info` carries the funnel events of the step (reach, grasp, grasp_held, is_success), the grasp-point to
 object distance, hand-object contact count, EEF position and how many action components were clipped.
 The simulator is created lazily on the first `reset()`, so async vector-env workers build their own.
@@ -19,7 +20,7 @@ import numpy as np
 
 from lerobot_index.envs.actions import ACTION_DIM, ActionMapper
 from lerobot_index.envs.funnel import GRASP_HOLD_STEPS, REACH_TOLERANCE_M, FunnelTracker
-from lerobot_index.envs.tasks import get_task
+from lerobot_index.envs.tasks import check_environment_state, get_task
 
 # agentview keeps the object in view with the torso leaned (the head camera robot0_robotview loses it);
 # the wrist camera sees the object through the approach and grasp (checked on renders of an approach).
@@ -49,6 +50,7 @@ class RobosuiteDexEnv(gym.Env):
         global_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["global"],
         wrist_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["wrist"],
         use_cameras: bool = True,
+        environment_state: str = "object",
         fast_render: bool = True,
         ready_hand: bool = False,
         terminate_on_success: bool = True,
@@ -73,6 +75,7 @@ class RobosuiteDexEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": control_freq}
         # seconds of the task's 30 Hz horizon, at this control rate
         self._max_episode_steps = episode_length or round(self.task_spec.horizon * control_freq / 30)
+        self.environment_state = check_environment_state(environment_state)
         self.task_description = self.task_spec.instruction
         self.task = self.task_spec.name
         self.funnel = FunnelTracker(grasp_hold_steps)
@@ -82,7 +85,7 @@ class RobosuiteDexEnv(gym.Env):
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (12,), dtype=np.float32),
             HAND_HISTORY_KEY: gym.spaces.Box(-np.inf, np.inf, (6 * HISTORY,), dtype=np.float32),
             ENV_STATE_KEY: gym.spaces.Box(
-                -np.inf, np.inf, (self.task_spec.object_state_dim,), dtype=np.float32
+                -np.inf, np.inf, (self.task_spec.environment_state_dim(environment_state),), dtype=np.float32
             ),
         }
         if self.cameras:
@@ -232,7 +235,9 @@ class RobosuiteDexEnv(gym.Env):
         obs = {
             "agent_pos": state,
             HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32),
-            ENV_STATE_KEY: self.sim.object_state(),
+            ENV_STATE_KEY: self.sim.task_state()
+            if self.environment_state == "task"
+            else self.sim.object_state(),
         }
         if self.cameras:
             if render or reset:

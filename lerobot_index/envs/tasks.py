@@ -31,7 +31,36 @@ class TaskSpec:
     """Waist pitch, forward lean (rad), set at reset and held."""
     object_state_dim: int = 0
     """Size of robosuite's `object-state` observable for this task on the two-armed GR-1 (the env's
-    `environment_state`; checked against robosuite by the tests)."""
+    `environment_state` in the "object" layout; checked against robosuite by the tests)."""
+
+    def environment_state_dim(self, layout: str) -> int:
+        """Size of the env's `environment_state` in `layout` (see `ENVIRONMENT_STATE_LAYOUTS`)."""
+        return len(TASK_STATE_NAMES) if check_environment_state(layout) == "task" else self.object_state_dim
+
+
+TASK_STATE_PARTS = (
+    ("object_pos", "xyz"),
+    ("object_quat", "xyzw"),
+    ("reach", "xyz"),
+    ("goal_pos", "xyz"),
+    ("object_to_goal", "xyz"),
+)
+"""The parts of the "task" layout, in order, with their axes."""
+TASK_STATE_NAMES = tuple(f"{part}_{axis}" for part, axes in TASK_STATE_PARTS for axis in axes)
+"""One name per value of the "task" layout (`DexSim.task_state()`): the same 16 on every task."""
+ENVIRONMENT_STATE_LAYOUTS = {
+    "object": "robosuite's `object-state` observable (its size and meaning differ per task)",
+    "task": "the task-agnostic state: object pose, reach vector, goal and object-to-goal, base frame",
+}
+"""Layouts of `observation.environment_state`."""
+
+
+def check_environment_state(layout: str) -> str:
+    if layout not in ENVIRONMENT_STATE_LAYOUTS:
+        raise ValueError(
+            f"unknown environment_state layout {layout!r}; one of {', '.join(ENVIRONMENT_STATE_LAYOUTS)}"
+        )
+    return layout
 
 
 TASKS: dict[str, TaskSpec] = {

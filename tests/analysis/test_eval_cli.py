@@ -69,3 +69,35 @@ def test_eval_of_a_policy_whose_environment_state_has_another_task_size_fails_be
     args += ["--tasks", "Stack", "--n-episodes", "1", "--device", "cpu"]
     with pytest.raises(ValueError, match=r"observation\.environment_state.*\(13,\).*Stack.*\(29,\)"):
         main(args)
+
+
+def _config_reading_environment_state(size):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.utils.constants import OBS_ENV_STATE
+
+    from tests.policy.factories import small_config
+
+    config = small_config()
+    config.input_features[OBS_ENV_STATE] = PolicyFeature(FeatureType.ENV, (size,))
+    return config
+
+
+def test_eval_gives_a_policy_reading_the_task_layout_the_task_state_on_every_task(tmp_path):
+    from lerobot_index.analysis.evaluate import EvalSettings, _env_config, check_policy_reads_env
+    from lerobot_index.envs.tasks import TASK_STATE_NAMES, TASKS
+
+    config = _config_reading_environment_state(len(TASK_STATE_NAMES))
+    settings = EvalSettings(policy_path=tmp_path, output_dir=tmp_path)
+    for task in TASKS:
+        env_cfg = _env_config(settings, config, task)
+        assert env_cfg.environment_state == "task", task
+        check_policy_reads_env(config, env_cfg, tmp_path)  # no size mismatch on any task
+
+
+def test_eval_gives_a_policy_reading_robosuite_s_object_state_the_object_layout(tmp_path):
+    from lerobot_index.analysis.evaluate import EvalSettings, _env_config
+    from lerobot_index.envs.tasks import get_task
+
+    config = _config_reading_environment_state(get_task("Lift").object_state_dim)
+    settings = EvalSettings(policy_path=tmp_path, output_dir=tmp_path)
+    assert _env_config(settings, config, "Lift").environment_state == "object"

@@ -127,7 +127,7 @@ def test_robomimic_actions_are_measured_eef_deltas_and_commanded_hand_joints(
 
 
 def test_robomimic_environment_state_is_the_stored_object_observation(robomimic_file, tmp_path):
-    result = convert([robomimic_file], options(tmp_path / "ds", environment_state=True))
+    result = convert([robomimic_file], options(tmp_path / "ds", environment_state="object"))
     assert result.exit_code == EXIT_OK
     for episode in (0, 1):
         ds, env_state = _rows(result.root, "observation.environment_state", episode)
@@ -137,6 +137,11 @@ def test_robomimic_environment_state_is_the_stored_object_observation(robomimic_
     assert ds.meta.features["observation.environment_state"]["names"][0] == "object_0"
 
 
+def test_robomimic_files_refuse_the_task_layout_naming_the_field(robomimic_file, tmp_path):
+    with pytest.raises(SystemExit, match=r"--environment-state task.*only in the 'object' layout"):
+        convert([robomimic_file], options(tmp_path / "ds", environment_state="task"))
+
+
 def test_robomimic_episode_without_object_observation_is_reported_and_the_others_convert(
     robomimic_file, tmp_path
 ):
@@ -144,7 +149,7 @@ def test_robomimic_episode_without_object_observation_is_reported_and_the_others
     path.write_bytes(robomimic_file.read_bytes())
     with h5py.File(path, "a") as f:
         del f["data/demo_1/obs/object"]
-    result = convert([path], options(tmp_path / "ds", environment_state=True))
+    result = convert([path], options(tmp_path / "ds", environment_state="object"))
     assert result.episodes == 1
     (problem,) = result.skipped
     assert problem.episode == "demo_1" and problem.field == "obs/object" and "missing" in problem.reason
@@ -157,7 +162,7 @@ def test_robomimic_episode_with_another_object_observation_size_is_reported(robo
         stored = f["data/demo_1/obs/object"][()]
         del f["data/demo_1/obs/object"]
         f["data/demo_1/obs/object"] = stored[:, :7]
-    result = convert([path], options(tmp_path / "ds", environment_state=True))
+    result = convert([path], options(tmp_path / "ds", environment_state="object"))
     assert result.episodes == 1
     (problem,) = result.skipped
     assert (

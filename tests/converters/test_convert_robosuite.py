@@ -11,6 +11,7 @@ import pytest
 from lerobot_index.converters.convert import EXIT_OK, convert, push
 from scipy.spatial.transform import Rotation
 
+from lerobot_index.envs.tasks import TASK_STATE_NAMES
 from lerobot_index.intent import IntentCalibration, get_hand_model
 from tests.converters.conftest import FOREIGN_ROBOSUITE, IMAGE_SIZE, options
 
@@ -266,16 +267,17 @@ def test_a_camera_fovy_option_renders_the_converted_frames_at_that_field_of_view
         assert difference.max() <= 1 and (difference > 0).mean() < 0.001, role
 
 
-def test_environment_state_is_the_object_state_the_eval_env_observes_from_the_same_state(
-    lift_demos, tmp_path
+@pytest.mark.parametrize("layout", ["object", "task"])
+def test_environment_state_is_what_the_eval_env_observes_from_the_same_state_in_its_layout(
+    lift_demos, tmp_path, layout
 ):
     result = convert(
-        [lift_demos], options(tmp_path / "es", episodes=[0], use_videos=False, environment_state=True)
+        [lift_demos], options(tmp_path / "es", episodes=[0], use_videos=False, environment_state=layout)
     )
     assert result.exit_code == EXIT_OK
     ds = _load(result.root)
-    with _eval_env_at_first_demo_start(lift_demos, use_cameras=False) as (env, obs):
-        names = env.sim.object_state_names()
+    with _eval_env_at_first_demo_start(lift_demos, use_cameras=False, environment_state=layout) as (env, obs):
+        names = env.sim.object_state_names() if layout == "object" else list(TASK_STATE_NAMES)
     np.testing.assert_allclose(
         ds[0]["observation.environment_state"].numpy(), obs["environment_state"], atol=1e-6
     )
