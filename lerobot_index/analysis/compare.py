@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from lerobot_index.envs.tasks import check_environment_state
 from lerobot_index.training import last_checkpoint, lerobot_train, run_tool
 
 logger = logging.getLogger(__name__)
@@ -84,6 +85,9 @@ class CompareConfig:
     """Rendered camera size of the dataset and the eval env (the policies' own resizes are overrides)."""
     aperture: str = "signed"
     """Aperture γ is calibrated in (see `lerobot-index convert`)."""
+    use_videos: bool = True
+    """Cameras stored as AV1 videos (LeRobot's default); False = PNG frames: 7.5x the disk, but a 64² sample
+    loads ~5x faster, and video decoding is most of a small policy's CPU update."""
     environment_state: str | None = None
     """Convert with `observation.environment_state` in this layout, which every run then reads (ACT and
     Diffusion Policy natively, InDex's tiny backbone as a context token) and the eval env gives: "task" =
@@ -153,6 +157,13 @@ class CompareConfig:
             raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs")
         if len({t.task for t in self.tasks}) != len(self.tasks):
             raise ValueError("each task may appear once in `tasks`")
+        if self.environment_state is not None:
+            check_environment_state(self.environment_state)
+        if self.environment_state == "object" and len(self.tasks) > 1:
+            raise ValueError(
+                'environment_state="object" differs in size per task, and one dataset holds one size: use '
+                '"task" (the same 16 values on every task) for a configuration of several tasks'
+            )
 
     def stage_steps(self, run: RunSpec, stage: int) -> int:
         if stage == 2:
@@ -352,6 +363,7 @@ class Comparison:
             repo_id=REPO_ID,
             root=self.dataset_root,
             image_size=c.image_size,
+            use_videos=c.use_videos,
             aperture=c.aperture,
             environment_state=c.environment_state,
             workers=c.convert_workers,

@@ -181,3 +181,14 @@ def test_one_stage_runs_get_as_many_updates_as_two_stage_runs():
     for name, run in cfg.runs.items():
         if run.single_stage and not run.steps_stage1:
             assert cfg.stage_steps(run, 1) == two_stage, name
+
+
+def test_a_multi_task_config_refuses_robosuite_s_task_specific_object_state():
+    data = json.loads(resolve_config_path("compare_default").read_text())
+    assert len(data["tasks"]) > 1
+    with pytest.raises(ValueError, match=r'environment_state="object".*"task"'):
+        CompareConfig.from_dict({**data, "environment_state": "object"})
+
+
+def test_default_config_trains_every_run_on_the_task_agnostic_state_of_both_tasks():
+    assert CompareConfig.load("compare_default").environment_state == "task"
