@@ -351,13 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     conv.add_argument(
         "--environment-state",
-        nargs="?",
-        const="object",
         default=None,
         choices=("object", "task"),
-        help="also write observation.environment_state, recomputed from each state: 'object' (the default "
-        "when given alone) = robosuite's object-state observable (task-specific size; robomimic: the stored "
-        "obs/object), 'task' = 16 task-agnostic values (object pose, reach, goal; one size for every task)",
+        help="also write observation.environment_state, recomputed from each state: 'object' = robosuite's "
+        "object-state observable (task-specific size; robomimic: the stored obs/object), 'task' = 16 "
+        "task-agnostic values (object pose, reach, goal; one size for every task)",
     )
     conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
     conv.add_argument("--task-text", default=None, help="language instruction for every episode")

@@ -120,10 +120,10 @@ training seeds 0 and 1), 60 demos (1 of 20), a 25° global camera (6 of 20) and 
 32 (0 of 20) did not close that gap (README, "Where it fails"). Reading samples in the training process
 (`--num_workers=0`) trains in 9.6 instead of 16.7 min; its fresh-clone run, the same updates on batches in
 another order, lifted the cube twice (reach 4): another draw of the same wide spread.
-With the cube's pose as an input (`convert --environment-state`, this commit's demo) the same budget grasped
-16 of 20 and lifted 5, and with the 5x learning rates of `_train_flags` it lifted 9 (grasp 15): the image
-encoder's poor localisation was the gap; the remaining misses grasp the cube off-centre and hold it on the
-table."""
+With the cube's pose as an input (`convert --environment-state object`, this commit's demo) the same budget
+grasped 16 of 20 and lifted 5, and with the 5x learning rates of `_train_flags` it lifted 9 (grasp 15): the
+image encoder's poor localisation was the gap; the remaining misses grasp the cube off-centre and hold it on
+the table."""
 
 
 def scale(quick: bool) -> Scale:

@@ -454,8 +454,9 @@ class DexSim:
         robosuite's `object-state` differs in size and meaning between tasks (Lift 13 values, Stack 29), so
         one policy over several tasks cannot read it; this vector describes any pick-and-place task the same
         way, in the base frame: the task object's position (m) and quaternion (x, y, z, w, robosuite's
-        order), the reach vector (object reach point minus the hand's grasp point, the funnel's reach
-        distance), the goal position (where the object's origin must go, `_GOALS`) and goal minus object.
+        order), the reach vector (object reach point minus the palm's grip site, OSC's controlled point, as
+        robosuite's `gripper_to_<object>` offsets), the goal position (where the object's origin must go,
+        `_GOALS`) and goal minus object.
         """
         data = self.env.sim.data
         t_base, r_base = self.base_pose()
@@ -463,7 +464,11 @@ class DexSim:
         obj = to_base @ (data.xpos[self.object_body_id] - t_base)
         quat_wxyz = data.xquat[self.object_body_id]
         quat = Rotation.from_matrix(to_base @ Rotation.from_quat(quat_wxyz, scalar_first=True).as_matrix())
-        reach = to_base @ (self.object_point() - self.grasp_point())
+        # From the palm's grip site, not the funnel's finger-based grasp point: the reach an arm policy servos
+        # on must not move when the hand opens or closes (measured: with the grasp point a Stage 1 trained on
+        # 30 Lift demos reached 3 of 20 training seeds, with robosuite's grip-site offset 17 of 20).
+        eef, _ = self.eef_pose_base()
+        reach = to_base @ (self.object_point() - t_base) - eef
         goal = to_base @ (_GOALS[self.task.name](self.env) - t_base)
         return np.concatenate([obj, quat.as_quat(), reach, goal, goal - obj]).astype(np.float32)
 

@@ -51,10 +51,26 @@ def test_the_object_pose_is_the_task_object_s_world_pose_in_the_base_frame(sims)
         np.testing.assert_allclose(world, expected, atol=1e-5, err_msg=name)
 
 
-def test_the_reach_vector_is_the_funnel_s_reach_distance(sims):
+def test_the_reach_vector_runs_from_the_palm_s_grip_site_to_the_object_s_reach_point(sims):
     for name, sim in sims.items():
-        reach = np.linalg.norm(_named(sim)["reach"])
-        assert reach == pytest.approx(np.linalg.norm(sim.object_point() - sim.grasp_point()), abs=1e-5), name
+        grip = sim.env.sim.data.get_site_xpos(sim.gripper.important_sites["grip_site"])
+        _, r_base = sim.base_pose()
+        np.testing.assert_allclose(
+            r_base @ _named(sim)["reach"], sim.object_point() - grip, atol=1e-5, err_msg=name
+        )
+
+
+def test_the_reach_vector_does_not_move_when_the_fingers_do():
+    sim = DexSim(SimConfig(task="Lift"))
+    try:
+        sim.reset(seed=1)
+        before, grasp_before = _named(sim)["reach"], sim.grasp_point()
+        sim.env.sim.data.qpos[sim.hand_qpos_adr] = sim.hand.joint_limits[:, 1]  # every finger closed
+        sim.env.sim.forward()
+        assert np.linalg.norm(sim.grasp_point() - grasp_before) > 0.01  # the funnel's grasp point moved
+        np.testing.assert_allclose(_named(sim)["reach"], before, atol=1e-6)
+    finally:
+        sim.close()
 
 
 def test_object_to_goal_is_goal_minus_object(sims):
