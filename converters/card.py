@@ -8,7 +8,7 @@ ENVIRONMENT_STATE_TEXT = {
     "object": "; `observation.environment_state` = robosuite's `object-state` observable (the task objects' "
     "world poses and their offsets to each gripper), recomputed from each recorded state.",
     "task": "; `observation.environment_state` = the task-agnostic state (object position, quaternion xyzw, "
-    "reach vector from the hand's grasp point, goal position, object-to-goal; base frame, m), recomputed "
+    "reach vector from the palm's grip site, goal position, object-to-goal; base frame, m), recomputed "
     "from each recorded state.",
 }
 """Card text per `--environment-state` layout."""

@@ -29,7 +29,6 @@ from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.actions import ActionMapper
 from lerobot_index.envs.dex_sim import DexSim, refresh_controllers
-from lerobot_index.envs.tasks import TASK_STATE_NAMES, check_environment_state
 
 ARM = "right"
 GRIPPER_TO_HAND = {"FourierRightHand": "fdh6", "InspireRightHand": "inspire"}
@@ -197,20 +196,15 @@ class RobosuiteReplayer:
     def object_states(self, states: np.ndarray, layout: str = "object") -> np.ndarray:
         """The environment state at every recorded state (T, n), no rendering: robosuite's `object-state`
         observable (layout "object") or `DexSim.task_state()` (layout "task")."""
-        read = self.sim.task_state if check_environment_state(layout) == "task" else self.sim.object_state
         values = []
         for state in states:
             self._set(state)
-            values.append(read())
+            values.append(self.sim.environment_state(layout))
         return np.stack(values)
 
     def object_state_names(self, demo, layout: str = "object") -> list[str]:
         """One name per `object_states` value (from the recording's env; the same for each of its demos)."""
-        return (
-            list(TASK_STATE_NAMES)
-            if check_environment_state(layout) == "task"
-            else self.sim.object_state_names()
-        )
+        return self.sim.environment_state_names(layout)
 
     def _pose_after(self, state: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """EEF pose one control step after `state` under `action` (controllers refreshed from the state)."""

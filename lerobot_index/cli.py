@@ -8,6 +8,8 @@ import logging
 import sys
 from pathlib import Path
 
+from lerobot_index.envs.tasks import ENVIRONMENT_STATE_LAYOUTS
+
 
 def _parse_slice(text: str) -> tuple[int, int]:
     lo, hi = (int(x) for x in text.split(":"))
@@ -352,7 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument(
         "--environment-state",
         default=None,
-        choices=("object", "task"),
+        choices=tuple(ENVIRONMENT_STATE_LAYOUTS),
         help="also write observation.environment_state, recomputed from each state: 'object' = robosuite's "
         "object-state observable (task-specific size; robomimic: the stored obs/object), 'task' = 16 "
         "task-agnostic values (object pose, reach, goal; one size for every task)",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from lerobot_index.envs.tasks import TaskSpec, get_task
+from lerobot_index.envs.tasks import TASK_STATE_NAMES, TaskSpec, check_environment_state, get_task
 from lerobot_index.intent import get_hand_model
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless rendering on CPU
@@ -471,6 +471,16 @@ class DexSim:
         reach = to_base @ (self.object_point() - t_base) - eef
         goal = to_base @ (_GOALS[self.task.name](self.env) - t_base)
         return np.concatenate([obj, quat.as_quat(), reach, goal, goal - obj]).astype(np.float32)
+
+    def environment_state(self, layout: str) -> np.ndarray:
+        """The env's `environment_state` in `layout`: `object_state()` or `task_state()`."""
+        return self.task_state() if check_environment_state(layout) == "task" else self.object_state()
+
+    def environment_state_names(self, layout: str) -> list[str]:
+        """One name per `environment_state(layout)` value."""
+        return (
+            list(TASK_STATE_NAMES) if check_environment_state(layout) == "task" else self.object_state_names()
+        )
 
     def _object_sensor_values(self) -> dict[str, np.ndarray]:
         # Every active sensor in robosuite's order: object sensors read robot ones (eef_pos) from the cache.

@@ -235,9 +235,7 @@ class RobosuiteDexEnv(gym.Env):
         obs = {
             "agent_pos": state,
             HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32),
-            ENV_STATE_KEY: self.sim.task_state()
-            if self.environment_state == "task"
-            else self.sim.object_state(),
+            ENV_STATE_KEY: self.sim.environment_state(self.environment_state),
         }
         if self.cameras:
             if render or reset:
