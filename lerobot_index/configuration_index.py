@@ -33,6 +33,7 @@ VLA_BACKBONES = ("pi05", "smolvla")
 PI05_SIZES = ("full", "tiny")
 VLA_DTYPES = ("float32", "bfloat16")
 NOISE_SCHEDULERS = ("DDPM", "DDIM")
+PREDICTION_TYPES = ("epsilon", "sample")
 
 
 @PreTrainedConfig.register_subclass("index")
@@ -189,6 +190,9 @@ class IndexConfig(PreTrainedConfig):
     """Hidden widths of the "mlp" hand decoder."""
     num_train_timesteps: int = 100
     """DDPM forward-process steps."""
+    decoder_prediction_type: str = "epsilon"
+    """What the U-Net predicts: "epsilon" (the noise, DDPM's and LeRobot Diffusion Policy's default) or
+    "sample" (the clean hand chunk), which holds up better under few-step DDIM sampling."""
     noise_scheduler: str = "DDPM"
     """Sampler at inference: "DDPM" or "DDIM" (same trained model; DDIM allows fewer steps)."""
     num_inference_steps: int | None = None
@@ -241,6 +245,7 @@ class IndexConfig(PreTrainedConfig):
             "hand_decoder": (self.hand_decoder, HAND_DECODERS),
             "backbone": (self.backbone, BACKBONES),
             "noise_scheduler": (self.noise_scheduler, NOISE_SCHEDULERS),
+            "decoder_prediction_type": (self.decoder_prediction_type, PREDICTION_TYPES),
         }
         choices["pi05_size"] = (self.pi05_size, PI05_SIZES)
         choices["vla_dtype"] = (self.vla_dtype, VLA_DTYPES)

@@ -8,7 +8,7 @@ The condition has two parts (`DecoderCondition`):
 Variants drop parts: w/o γ has 6 local channels, vision-only none.
 
 `DiffusionHandDecoder` reuses LeRobot's `DiffusionConditionalUnet1d` and diffusers' DDPM/DDIM schedulers
-(ε-prediction, 100 train steps); `MlpHandDecoder` is the paper's 256-512-1024-512-256 MLP ablation.
+(ε- or sample-prediction, 100 train steps); `MlpHandDecoder` is the paper's 256-512-1024-512-256 MLP ablation.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class DecoderCondition:
 
 
 class DiffusionHandDecoder(nn.Module):
-    """DDPM ε-prediction over the hand chunk with a 1-D conditional U-Net."""
+    """DDPM over the hand chunk with a 1-D conditional U-Net, predicting ε or the clean chunk."""
 
     def __init__(self, config, global_dim: int, local_dim: int):
         super().__init__()
@@ -78,7 +78,7 @@ class DiffusionHandDecoder(nn.Module):
             beta_schedule=c.beta_schedule,
             clip_sample=c.clip_sample,
             clip_sample_range=c.clip_sample_range,
-            prediction_type="epsilon",
+            prediction_type=c.decoder_prediction_type,
         )
 
     def sampler(self):
@@ -91,7 +91,8 @@ class DiffusionHandDecoder(nn.Module):
             self._samplers[key] = scheduler
         return self._samplers[key]
 
-    def _eps(self, x: Tensor, timestep: Tensor, cond: DecoderCondition) -> Tensor:
+    def _predict(self, x: Tensor, timestep: Tensor, cond: DecoderCondition) -> Tensor:
+        """The U-Net's ε (or clean-chunk) prediction for the noisy hand chunk x."""
         if cond.local_cond is not None:
             x = torch.cat([x, cond.local_cond.to(x.dtype)], dim=-1)
         return self.unet(x, timestep, global_cond=cond.global_cond)
@@ -101,7 +102,8 @@ class DiffusionHandDecoder(nn.Module):
         noise = torch.randn_like(target)
         steps = torch.randint(0, self.config.num_train_timesteps, (target.shape[0],), device=target.device)
         noisy = self.train_scheduler.add_noise(target, noise, steps)
-        loss = masked_mean(F.mse_loss(self._eps(noisy, steps, cond), noise, reduction="none"), valid)
+        goal = noise if self.config.decoder_prediction_type == "epsilon" else target
+        loss = masked_mean(F.mse_loss(self._predict(noisy, steps, cond), goal, reduction="none"), valid)
         return loss, {"loss_hand": loss.item()}
 
     def sample(self, cond: DecoderCondition) -> Tensor:
@@ -109,8 +111,8 @@ class DiffusionHandDecoder(nn.Module):
         x = torch.randn(bsz, self.config.horizon, HAND_DIMS, device=cond.global_cond.device)
         scheduler = self.sampler()
         for t in scheduler.timesteps:
-            eps = self._eps(x, torch.full((bsz,), int(t), dtype=torch.long, device=x.device), cond)
-            x = scheduler.step(eps, t, x).prev_sample
+            out = self._predict(x, torch.full((bsz,), int(t), dtype=torch.long, device=x.device), cond)
+            x = scheduler.step(out, t, x).prev_sample
         return x
 
 

@@ -30,6 +30,7 @@ def test_config_round_trips_through_config_json(tmp_path):
         ("head", "pi0"),
         ("hand_decoder", "transformer"),
         ("noise_scheduler", "PNDM"),
+        ("decoder_prediction_type", "v_prediction"),
         ("n_action_steps", 9),
         ("gamma_label_smoothing", 0.5),
         ("decoder_down_dims", (8, 16, 32, 64)),

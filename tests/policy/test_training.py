@@ -55,8 +55,13 @@ def _overfit(dataset, **overrides):
 
 @pytest.mark.parametrize(
     "overrides",
-    [{"stage": "1"}, {"stage": "2"}, {"stage": "2", "hand_decoder": "mlp"}],
-    ids=["stage1", "stage2_diffusion", "stage2_mlp"],
+    [
+        {"stage": "1"},
+        {"stage": "2"},
+        {"stage": "2", "decoder_prediction_type": "sample"},
+        {"stage": "2", "hand_decoder": "mlp"},
+    ],
+    ids=["stage1", "stage2_diffusion", "stage2_diffusion_sample", "stage2_mlp"],
 )
 def test_total_loss_falls_when_overfitting_a_few_episodes(policy_dataset, overrides):
     losses = _overfit(policy_dataset, **overrides)
