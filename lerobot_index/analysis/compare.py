@@ -122,6 +122,9 @@ class CompareConfig:
     sweep_offsets: list[int] = field(default_factory=lambda: list(range(-12, 13, 3)))
     sweep_episodes: int | None = None
     """Per task and offset; None = eval_episodes."""
+    sweep_tasks: list[str] | None = None
+    """Tasks of the sweep (a subset of `tasks`); None = every task. A timing sweep says something only
+    where the full model succeeds at zero shift."""
     description: str = ""
 
     @classmethod
@@ -155,6 +158,9 @@ class CompareConfig:
                 seen_stage1.add(name)
         if self.sweep_run is not None and self.sweep_run not in self.runs:
             raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs")
+        unknown = sorted(set(self.sweep_tasks or []) - {t.task for t in self.tasks})
+        if unknown:
+            raise ValueError(f"sweep_tasks {unknown} are not among the configuration's tasks")
         if len({t.task for t in self.tasks}) != len(self.tasks):
             raise ValueError("each task may appear once in `tasks`")
         if self.environment_state is not None:
@@ -457,7 +463,7 @@ class Comparison:
             "sweep-gamma",
             f"--policy-path={self.policy_checkpoint(c.sweep_run)}",
             f"--output-dir={folder}",
-            f"--tasks={','.join(c.task_names)}",
+            f"--tasks={','.join(c.sweep_tasks or c.task_names)}",
             f"--hand={c.hand}",
             f"--n-episodes={c.sweep_episodes or c.eval_episodes}",
             f"--offsets={','.join(str(k) for k in c.sweep_offsets)}",

@@ -183,6 +183,19 @@ def test_one_stage_runs_get_as_many_updates_as_two_stage_runs():
             assert cfg.stage_steps(run, 1) == two_stage, name
 
 
+def test_sweep_runs_only_on_the_configured_sweep_tasks(tmp_path):
+    data = json.loads(resolve_config_path("compare_default").read_text())
+    cfg = CompareConfig.from_dict({**data, "sweep_tasks": ["Lift"]})
+    command = Comparison(cfg, tmp_path).sweep_command(tmp_path / "sweep_gamma")
+    assert [flag for flag in command if flag.startswith("--tasks=")] == ["--tasks=Lift"]
+
+
+def test_sweep_tasks_outside_the_configuration_are_refused():
+    data = json.loads(resolve_config_path("compare_default").read_text())
+    with pytest.raises(ValueError, match="PickPlaceCan"):
+        CompareConfig.from_dict({**data, "sweep_tasks": ["Lift", "PickPlaceCan"]})
+
+
 def test_a_multi_task_config_refuses_robosuite_s_task_specific_object_state():
     data = json.loads(resolve_config_path("compare_default").read_text())
     assert len(data["tasks"]) > 1
