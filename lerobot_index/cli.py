@@ -146,7 +146,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.compare import resolve_config_path, run_compare
 
     output_dir = Path(args.output_dir or f"outputs/compare/{resolve_config_path(args.config).stem}")
-    run_compare(args.config, output_dir)
+    only = [name.strip() for name in args.runs.split(",")] if args.runs else None
+    results_dir = Path(args.results_dir) if args.results_dir else None
+    run_compare(args.config, output_dir, results_dir=results_dir, only=only)
     print((output_dir / "results.md").read_text())
     return 0
 
@@ -449,6 +451,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp.add_argument("config", help="e.g. compare_default or path/to/config.json")
     cmp.add_argument("--output-dir", default=None, help="default: outputs/compare/<config name>")
+    cmp.add_argument(
+        "--results-dir",
+        default=None,
+        help="a results store (e.g. benchmarks/results/compare_default): the records of finished steps "
+        "(no data or checkpoints) are read from it and written to it, so that the comparison goes on from "
+        "another machine or sitting",
+    )
+    cmp.add_argument(
+        "--runs",
+        default=None,
+        help="comma-separated runs to train and evaluate now (default: all; the sweep comes with its run), "
+        "with whatever they need",
+    )
     cmp.set_defaults(func=_cmd_compare)
 
     tr = sub.add_parser(

@@ -33,6 +33,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
+from functools import partial
 from pathlib import Path
 
 from lerobot_index.envs.tasks import check_environment_state
@@ -250,13 +251,25 @@ class Step:
     """Relative to OUT; holds `.done` and `run.json`."""
     run: Callable[[Path], dict]
     """step dir -> {"commands": [...], "config": ..., "summary": ...}."""
+    needs: tuple[str, ...] = ()
+    """Folders of the steps whose outputs this one reads (the dataset, a checkpoint)."""
+    present: Callable[[], bool] = lambda: True
+    """Whether this step's outputs are still on disk: a finished step recorded elsewhere (a results store)
+    has only its records here, and is redone only if a step that needs its outputs has to run."""
 
 
 class Comparison:
-    def __init__(self, config: CompareConfig, output_dir: Path, config_file: Path | None = None):
+    def __init__(
+        self,
+        config: CompareConfig,
+        output_dir: Path,
+        config_file: Path | None = None,
+        results_dir: Path | None = None,
+    ):
         self.config = config
         self.out = Path(output_dir)
         self.config_file = config_file
+        self.store = ResultsStore(results_dir) if results_dir is not None else None
         self.commit = git_commit()
 
     # --- paths ---------------------------------------------------------------------------------------
@@ -281,19 +294,93 @@ class Comparison:
 
     # --- the plan ------------------------------------------------------------------------------------
     def steps(self) -> list[Step]:
-        steps = [Step(f"data/collect_{t.task}", lambda d, t=t: self._collect(t)) for t in self.config.tasks]
-        steps.append(Step("data/convert", lambda d: self._convert()))
-        for name, run in self.config.runs.items():
+        c = self.config
+        collects = tuple(f"data/collect_{t.task}" for t in c.tasks)
+        steps = [
+            Step(folder, lambda d, t=t: self._collect(t), present=lambda t=t: self.demo_file(t).is_file())
+            for folder, t in zip(collects, c.tasks, strict=True)
+        ]
+        steps.append(
+            Step(
+                "data/convert",
+                lambda d: self._convert(),
+                needs=collects,
+                present=lambda: (self.dataset_root / "meta" / "info.json").is_file(),
+            )
+        )
+        for name, run in c.runs.items():
             if run.stage1 is not None:
-                steps.append(Step(f"runs/{name}/train_stage1", lambda d, n=name: self._train(n, 1, d)))
+                steps.append(
+                    Step(
+                        f"runs/{name}/train_stage1",
+                        lambda d, n=name: self._train(n, 1, d),
+                        needs=("data/convert",),
+                        present=partial(self.stage_trained, name, 1),
+                    )
+                )
             if run.stage2 is not None:
-                steps.append(Step(f"runs/{name}/train_stage2", lambda d, n=name: self._train(n, 2, d)))
-            steps.append(Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d)))
-        if self.config.sweep_run is not None:
-            steps.append(Step("sweep_gamma", self._sweep))
+                steps.append(
+                    Step(
+                        f"runs/{name}/train_stage2",
+                        lambda d, n=name: self._train(n, 2, d),
+                        needs=("data/convert", f"runs/{run.stage1_from or name}/train_stage1"),
+                        present=partial(self.stage_trained, name, 2),
+                    )
+                )
+            steps.append(
+                Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d), needs=(self.last_stage(name),))
+            )
+        if c.sweep_run is not None:
+            steps.append(Step("sweep_gamma", self._sweep, needs=(self.last_stage(c.sweep_run),)))
         return steps
 
-    def run(self) -> dict:
+    def stage_trained(self, name: str, stage: int) -> bool:
+        """Whether this machine holds the finished checkpoint of a run's stage (a half-trained copy of a stage
+        recorded finished in a results store is not)."""
+        last = self.run_dir(name) / f"train_stage{stage}" / "train" / "checkpoints" / "last"
+        steps = self.config.stage_steps(self.config.runs[name], stage)
+        from lerobot.common.train_utils import get_step_identifier
+
+        return (last / "pretrained_model").is_dir() and last.resolve().name == get_step_identifier(
+            steps, steps
+        )
+
+    def last_stage(self, name: str) -> str:
+        stage = "train_stage1" if self.config.runs[name].single_stage else "train_stage2"
+        return f"runs/{name}/{stage}"
+
+    def is_done(self, step: Step) -> bool:
+        return (self.out / step.folder / ".done").is_file()
+
+    def plan(self, only: list[str] | None = None) -> tuple[list[Step], list[Step]]:
+        """(the selected steps, the ones of them to run) in execution order. `only`: these runs (and the
+        sweep if its run is among them) instead of every run. A step runs when it is not done, or when a
+        step that runs needs outputs of it that are not on disk (a step recorded in a results store)."""
+        steps = self.steps()
+        unknown = sorted(set(only or []) - set(self.config.runs))
+        if unknown:
+            raise ValueError(
+                f"--runs: {unknown} are not runs of this configuration ({sorted(self.config.runs)})"
+            )
+        by_folder = {s.folder: s for s in steps}
+        if only is None:
+            targets = [s for s in steps if s.folder.startswith(("runs/", "sweep_gamma"))]
+        else:
+            targets = [s for s in steps if s.folder.split("/")[:2] in (["runs", n] for n in only)]
+            if self.config.sweep_run in only:
+                targets.append(by_folder["sweep_gamma"])
+        pending = {s.folder for s in targets if not self.is_done(s)}
+        queue = list(pending)
+        while queue:
+            for need in by_folder[queue.pop()].needs:
+                needed = by_folder[need]
+                if need not in pending and not (self.is_done(needed) and needed.present()):
+                    pending.add(need)
+                    queue.append(need)
+        selected = {s.folder for s in targets} | pending
+        return [s for s in steps if s.folder in selected], [s for s in steps if s.folder in pending]
+
+    def run(self, only: list[str] | None = None) -> dict:
         self.out.mkdir(parents=True, exist_ok=True)
         as_run = self.out / "config.json"
         text = json.dumps(asdict(self.config), indent=2) + "\n"
@@ -304,29 +391,38 @@ class Comparison:
                 as_run,
             )
         as_run.write_text(text)
-        steps = self.steps()
+        if self.store is not None:
+            self.store.check_config(text)
+            imported = self.store.import_records(self.out, [s.folder for s in self.steps()])
+            if imported:
+                logger.info("from the results store %s: %d finished steps", self.store.root, len(imported))
+        steps, to_run = self.plan(only)
         start = time.perf_counter()
-        timings = {}
         for index, step in enumerate(steps, 1):
             folder = self.out / step.folder
-            marker = folder / ".done"
             elapsed = _hms(time.perf_counter() - start)
-            if marker.is_file():
+            if step not in to_run:
                 logger.info(
                     "[%d/%d] %-36s done before, skipped (elapsed %s)", index, len(steps), step.folder, elapsed
                 )
-            else:
-                logger.info("[%d/%d] %-36s running ... (elapsed %s)", index, len(steps), step.folder, elapsed)
-                self._run_step(step, folder)
-                logger.info(
-                    "[%d/%d] %-36s finished in %s",
-                    index,
-                    len(steps),
-                    step.folder,
-                    _hms(json.loads((folder / "run.json").read_text())["wall_s"]),
-                )
-            timings[step.folder] = json.loads((folder / "run.json").read_text())["wall_s"]
-        results = self.report(timings)
+                continue
+            logger.info("[%d/%d] %-36s running ... (elapsed %s)", index, len(steps), step.folder, elapsed)
+            recorded = _read_record(folder) if self.is_done(step) else None
+            (folder / ".done").unlink(missing_ok=True)
+            self._run_step(step, folder)
+            self._check_reproduced(step, recorded, _read_record(folder))
+            if self.store is not None:
+                self.store.export(self.out, step.folder)
+            logger.info(
+                "[%d/%d] %-36s finished in %s",
+                index,
+                len(steps),
+                step.folder,
+                _hms(_read_record(folder)["wall_s"]),
+            )
+        results = self.report()
+        if self.store is not None:
+            self.store.export_results(self.out)
         logger.info(
             "compare: %d steps in %s; results in %s",
             len(steps),
@@ -334,6 +430,20 @@ class Comparison:
             self.out / "results.md",
         )
         return results
+
+    @staticmethod
+    def _check_reproduced(step: Step, recorded: dict | None, rebuilt: dict) -> None:
+        """A data step redone because its outputs were gone must rebuild what the recorded runs used."""
+        if recorded is None or step.folder != "data/convert":
+            return
+        before = recorded.get("summary", {}).get("fingerprint")
+        after = rebuilt["summary"]["fingerprint"]
+        if before is not None and before != after:
+            raise RuntimeError(
+                f"the dataset rebuilt in {step.folder} differs from the one the recorded runs trained on "
+                f"(action fingerprint {after} vs {before}): the experts or the converter changed since; "
+                "start a fresh results store to compare on the new data"
+            )
 
     def _run_step(self, step: Step, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -382,7 +492,12 @@ class Comparison:
         return {
             "commands": [f"convert({[str(s) for s in sources]}, ConvertOptions(...))"],
             "config": config,
-            "summary": {"episodes": result.episodes, "frames": result.frames, "root": str(result.root)},
+            "summary": {
+                "episodes": result.episodes,
+                "frames": result.frames,
+                "root": str(result.root),
+                "fingerprint": dataset_fingerprint(result.root),
+            },
         }
 
     def train_flags(self, name: str, stage: int) -> list[str]:
@@ -482,11 +597,17 @@ class Comparison:
         return {"commands": [command], "config": {"run": self.config.sweep_run}, "summary": sweep["tasks"]}
 
     # --- results -------------------------------------------------------------------------------------
-    def report(self, timings: dict) -> dict:
+    def report(self) -> dict:
+        """The table of every run evaluated so far (all of them once the comparison has finished)."""
         from lerobot_index.analysis.funnel_report import funnel_table, load_episodes, markdown, plot
 
         c = self.config
-        episodes = {name: load_episodes(self.run_dir(name) / "eval") for name in c.runs}
+        done = [s for s in self.steps() if self.is_done(s)]
+        timings = {s.folder: _read_record(self.out / s.folder)["wall_s"] for s in done}
+        evaluated = [name for name in c.runs if f"runs/{name}/eval" in timings]
+        if not evaluated:
+            raise RuntimeError(f"no run of {self.out} has been evaluated yet: nothing to report")
+        episodes = {name: load_episodes(self.run_dir(name) / "eval") for name in evaluated}
         seeds = {name: [(e["task"], e["seed"]) for e in eps] for name, eps in episodes.items()}
         reference = next(iter(seeds.values()))
         differing = [name for name, s in seeds.items() if s != reference]
@@ -500,6 +621,7 @@ class Comparison:
         results = {
             "table": table,
             "runs": {name: {**asdict(run), "updates": self.updates(name)} for name, run in c.runs.items()},
+            "not_evaluated": [name for name in c.runs if name not in evaluated],
             "eval_seeds": {t: sorted({s for task, s in reference if task == t}) for t in c.task_names},
             "sweep_gamma": sweep,
             "wall_s": timings,
@@ -532,6 +654,11 @@ def _results_markdown(results: dict, table_md: str) -> str:
         "## Funnel",
         "",
         table_md,
+        *(
+            [f"Not evaluated yet: {', '.join(results['not_evaluated'])}.", ""]
+            if results["not_evaluated"]
+            else []
+        ),
         "![funnel](funnel.png)",
         "",
         "## Runs",
@@ -574,6 +701,79 @@ def _hms(seconds: float) -> str:
     return f"{seconds // 3600:d}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
 
 
-def run_compare(config: str | Path, output_dir: Path) -> dict:
+def _read_record(folder: Path) -> dict:
+    return json.loads((folder / "run.json").read_text())
+
+
+def dataset_fingerprint(root: Path) -> str:
+    """sha256 of every frame's episode index and action: equal for a dataset rebuilt from the same demos."""
+    import hashlib
+
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    digest = hashlib.sha256()
+    for file in sorted((Path(root) / "data").rglob("*.parquet")):
+        table = pq.read_table(file, columns=["episode_index", "frame_index", "action"])
+        for column in ("episode_index", "frame_index", "action"):
+            values = table.column(column).to_pylist()
+            digest.update(np.asarray(values, dtype=np.float64).tobytes())
+    return digest.hexdigest()[:16]
+
+
+class ResultsStore:
+    """A comparison's records without its data and checkpoints (each step's run.json and marker, every
+    eval's episodes, the sweep, the table): small enough to commit, so that a comparison longer than one
+    sitting goes on from another machine. Steps recorded here are skipped, and redone only when a step that
+    still has to run needs their outputs (the dataset, a Stage-1 checkpoint); a rebuilt dataset must equal
+    the recorded one (`dataset_fingerprint`)."""
+
+    SKIPPED_DIRS = frozenset({"train", "dataset", "videos"})
+    MAX_BYTES = 5_000_000
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+
+    def check_config(self, config_text: str) -> None:
+        recorded = self.root / "config.json"
+        if recorded.is_file() and recorded.read_text() != config_text:
+            raise ValueError(
+                f"{recorded} records another configuration than this one: its results cannot be mixed with "
+                "this run's (use another --results-dir, or delete that one to start over)"
+            )
+
+    def import_records(self, out: Path, folders: list[str]) -> list[str]:
+        imported = []
+        for folder in folders:
+            source = self.root / folder
+            if (source / ".done").is_file() and not (out / folder / ".done").is_file():
+                shutil.copytree(source, out / folder, dirs_exist_ok=True)
+                imported.append(folder)
+        return imported
+
+    def export(self, out: Path, folder: str) -> None:
+        source = out / folder
+        for path in sorted(source.rglob("*")):
+            relative = path.relative_to(source)
+            if not path.is_file() or self.SKIPPED_DIRS & set(relative.parts[:-1]):
+                continue
+            if path.suffix == ".hdf5" or path.stat().st_size > self.MAX_BYTES:
+                continue
+            target = self.root / folder / relative
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, target)
+        shutil.copy2(out / "config.json", self.root / "config.json")
+
+    def export_results(self, out: Path) -> None:
+        for name in ("results.json", "results.md", "funnel.png", "config.json"):
+            if (out / name).is_file():
+                shutil.copy2(out / name, self.root / name)
+
+
+def run_compare(
+    config: str | Path, output_dir: Path, results_dir: Path | None = None, only: list[str] | None = None
+) -> dict:
     path = resolve_config_path(config)
-    return Comparison(CompareConfig.load(path), output_dir, config_file=path).run()
+    return Comparison(CompareConfig.load(path), output_dir, config_file=path, results_dir=results_dir).run(
+        only
+    )
