@@ -380,10 +380,24 @@ class Comparison:
         selected = {s.folder for s in targets} | pending
         return [s for s in steps if s.folder in selected], [s for s in steps if s.folder in pending]
 
+    @property
+    def config_text(self) -> str:
+        """The configuration as recorded in OUT/config.json (and in a results store)."""
+        return json.dumps(asdict(self.config), indent=2) + "\n"
+
+    def import_store(self) -> None:
+        """Take the records of the steps the results store has finished and this output folder has not."""
+        if self.store is None:
+            return
+        self.store.check_config(self.config_text)
+        imported = self.store.import_records(self.out, [s.folder for s in self.steps()])
+        if imported:
+            logger.info("from the results store %s: %d finished steps", self.store.root, len(imported))
+
     def run(self, only: list[str] | None = None) -> dict:
         self.out.mkdir(parents=True, exist_ok=True)
         as_run = self.out / "config.json"
-        text = json.dumps(asdict(self.config), indent=2) + "\n"
+        text = self.config_text
         if as_run.is_file() and as_run.read_text() != text:
             logger.warning(
                 "%s differs from this configuration: finished steps are kept as they are (delete a step's "
@@ -391,17 +405,14 @@ class Comparison:
                 as_run,
             )
         as_run.write_text(text)
-        if self.store is not None:
-            self.store.check_config(text)
-            imported = self.store.import_records(self.out, [s.folder for s in self.steps()])
-            if imported:
-                logger.info("from the results store %s: %d finished steps", self.store.root, len(imported))
+        self.import_store()
         steps, to_run = self.plan(only)
+        run_now = {s.folder for s in to_run}
         start = time.perf_counter()
         for index, step in enumerate(steps, 1):
             folder = self.out / step.folder
             elapsed = _hms(time.perf_counter() - start)
-            if step not in to_run:
+            if step.folder not in run_now:
                 logger.info(
                     "[%d/%d] %-36s done before, skipped (elapsed %s)", index, len(steps), step.folder, elapsed
                 )

@@ -33,7 +33,15 @@ def _markers(out):
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    assert main(["compare", TINY, "--output-dir", str(out)]) == 0
+    assert main(["compare", TINY, "--output-dir", str(out), "--results-dir", str(out / "store")]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def from_store(compared, tmp_path_factory):
+    """The comparison continued on a fresh machine that has only the results store."""
+    out = tmp_path_factory.mktemp("compare_elsewhere")
+    assert main(["compare", TINY, "--output-dir", str(out), "--results-dir", str(compared / "store")]) == 0
     return out
 
 
@@ -145,6 +153,17 @@ def test_rerun_redoes_only_the_unfinished_step(rerun):
 def test_rerun_of_finished_steps_trains_nothing(rerun):
     *_, seconds = rerun
     assert seconds < 120  # the sweep keeps its evaluated offset; any training or eval would add minutes
+
+
+@pytest.mark.slow
+def test_a_fresh_machine_with_the_results_store_reports_the_same_table(compared, from_store):
+    table = json.loads((from_store / "results.json").read_text())["table"]
+    assert table == json.loads((compared / "results.json").read_text())["table"]
+
+
+@pytest.mark.slow
+def test_a_fresh_machine_with_the_results_store_trains_and_collects_nothing(from_store):
+    assert not list(from_store.rglob("train")) and not list(from_store.rglob("*.hdf5"))
 
 
 @pytest.mark.parametrize("name", [TINY, "compare_default"])

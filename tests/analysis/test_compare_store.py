@@ -1,0 +1,165 @@
+"""`lerobot-index compare --results-dir`: a comparison longer than one sitting goes on from the records of
+its finished steps alone (no data, no checkpoints), redoing only what a step still to run needs."""
+
+import json
+import os
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from lerobot_index.analysis.compare import CompareConfig, Comparison, ResultsStore, Step, dataset_fingerprint
+
+TINY = "compare_tiny"
+
+
+def _record(folder, **summary):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "run.json").write_text(json.dumps({"status": "done", "wall_s": 1.0, "summary": summary}))
+    (folder / ".done").write_text("{}")
+
+
+def _store_with(tmp_path, folders):
+    """A results store of the tiny config with these steps finished, and a fresh output folder using it."""
+    store = tmp_path / "store"
+    comparison = Comparison(CompareConfig.load(TINY), tmp_path / "out", results_dir=store)
+    store.mkdir()
+    (store / "config.json").write_text(comparison.config_text)
+    for folder in folders:
+        _record(store / folder)
+    comparison.import_store()
+    return comparison
+
+
+def _folders(steps):
+    return [s.folder for s in steps]
+
+
+def _fake_checkpoint(comparison, name, stage, step):
+    checkpoints = comparison.run_dir(name) / f"train_stage{stage}" / "train" / "checkpoints"
+    (checkpoints / f"{step:06d}" / "pretrained_model").mkdir(parents=True)
+    os.symlink(f"{step:06d}", checkpoints / "last")
+
+
+def test_steps_recorded_in_the_store_are_not_run_again(tmp_path):
+    everything = _folders(Comparison(CompareConfig.load(TINY), tmp_path).steps())
+    _, to_run = _store_with(tmp_path, everything).plan()
+    assert to_run == []
+
+
+def test_a_recorded_stage1_is_retrained_when_a_stage2_still_to_run_needs_its_checkpoint(tmp_path):
+    comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert", "runs/index_full/train_stage1"])
+    _, to_run = comparison.plan(["index_full"])
+    assert _folders(to_run) == [
+        "data/collect_Lift",  # the dataset is not on this machine either
+        "data/convert",
+        "runs/index_full/train_stage1",
+        "runs/index_full/train_stage2",
+        "runs/index_full/eval",
+        "sweep_gamma",
+    ]
+
+
+def test_recorded_steps_that_no_step_to_run_needs_stay_skipped(tmp_path):
+    full = [
+        "runs/index_full/train_stage1",
+        "runs/index_full/train_stage2",
+        "runs/index_full/eval",
+        "sweep_gamma",
+    ]
+    comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert", *full])
+    selected, to_run = comparison.plan(["act"])
+    assert _folders(to_run) == ["data/collect_Lift", "data/convert", "runs/act/train_stage1", "runs/act/eval"]
+    assert not set(full) & set(_folders(selected))
+
+
+def test_a_present_dataset_is_not_rebuilt_for_a_new_run(tmp_path):
+    comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert"])
+    (comparison.dataset_root / "meta").mkdir(parents=True)
+    (comparison.dataset_root / "meta" / "info.json").write_text("{}")
+    _, to_run = comparison.plan(["act"])
+    assert _folders(to_run) == ["runs/act/train_stage1", "runs/act/eval"]
+
+
+def test_a_half_trained_local_checkpoint_is_not_the_finished_stage(tmp_path):
+    comparison = _store_with(tmp_path, ["runs/index_full/train_stage1"])
+    _fake_checkpoint(comparison, "index_full", 1, step=1)  # of 3 updates
+    assert not comparison.stage_trained("index_full", 1)
+
+
+def test_the_last_checkpoint_of_a_finished_stage_counts_as_present(tmp_path):
+    comparison = _store_with(tmp_path, ["runs/index_full/train_stage1"])
+    _fake_checkpoint(comparison, "index_full", 1, step=comparison.config.steps_stage1)
+    assert comparison.stage_trained("index_full", 1)
+
+
+def test_a_store_of_another_configuration_is_refused(tmp_path):
+    store = tmp_path / "store"
+    store.mkdir()
+    (store / "config.json").write_text("{}\n")
+    comparison = Comparison(CompareConfig.load(TINY), tmp_path / "out", results_dir=store)
+    with pytest.raises(ValueError, match="records another configuration"):
+        comparison.run()
+
+
+def test_unknown_runs_are_refused_by_name(tmp_path):
+    with pytest.raises(ValueError, match="'acts'"):
+        Comparison(CompareConfig.load(TINY), tmp_path).plan(["acts"])
+
+
+def test_export_keeps_records_and_leaves_out_checkpoints_datasets_videos_and_demos(tmp_path):
+    out, store = tmp_path / "out", ResultsStore(tmp_path / "store")
+    (out / "runs/act/eval/videos").mkdir(parents=True)
+    (out / "config.json").write_text("{}")
+    _record(out / "runs/act/eval")
+    (out / "runs/act/eval/episodes.json").write_text("[]")
+    (out / "runs/act/eval/videos/ep0.mp4").write_bytes(b"x")
+    (out / "runs/act/train_stage1/train/checkpoints").mkdir(parents=True)
+    _record(out / "runs/act/train_stage1")
+    (out / "runs/act/train_stage1/train/checkpoints/model.safetensors").write_bytes(b"x")
+    _record(out / "data/collect_Lift")
+    (out / "data/collect_Lift/Lift_fdh6.hdf5").write_bytes(b"x")
+    for folder in ("runs/act/eval", "runs/act/train_stage1", "data/collect_Lift"):
+        store.export(out, folder)
+    kept = {str(p.relative_to(store.root)) for p in store.root.rglob("*") if p.is_file()}
+    assert kept == {
+        "config.json",
+        *(
+            f"{f}/{n}"
+            for f in ("runs/act/eval", "runs/act/train_stage1", "data/collect_Lift")
+            for n in ("run.json", ".done")
+        ),
+        "runs/act/eval/episodes.json",
+    }
+
+
+def test_a_rebuilt_dataset_with_other_actions_is_refused():
+    convert = Step("data/convert", run=lambda d: {})
+    with pytest.raises(RuntimeError, match="differs from the one the recorded runs trained on"):
+        Comparison._check_reproduced(
+            convert, {"summary": {"fingerprint": "a"}}, {"summary": {"fingerprint": "b"}}
+        )
+
+
+def _write_dataset(root, actions, timestamps):
+    (root / "data" / "chunk-000").mkdir(parents=True, exist_ok=True)
+    table = pa.table(
+        {
+            "episode_index": [0] * len(actions),
+            "frame_index": list(range(len(actions))),
+            "timestamp": timestamps,
+            "action": [list(a) for a in actions],
+        }
+    )
+    pq.write_table(table, root / "data" / "chunk-000" / "file-000.parquet")
+    return dataset_fingerprint(root)
+
+
+def test_dataset_fingerprint_follows_the_actions_and_nothing_else(tmp_path):
+    actions = np.arange(24, dtype=np.float32).reshape(2, 12)
+    first = _write_dataset(tmp_path / "a", actions, [0.0, 0.05])
+    assert _write_dataset(tmp_path / "b", actions, [1.0, 1.05]) == first
+    changed = actions.copy()
+    changed[1, 3] += 1e-3
+    assert _write_dataset(tmp_path / "c", changed, [0.0, 0.05]) != first
