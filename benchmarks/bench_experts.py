@@ -88,22 +88,32 @@ def main() -> None:
         "--rates-only", action="store_true", help="collection rates only, with the stored success rates"
     )
     args = parser.parse_args()
-    results = json.loads(OUT.read_text()) if OUT.exists() else {}
-    results.update(machine=platform.processor() or platform.machine(), cpus=os.cpu_count(), control_freq=30)
-    results.pop("collect_lift_fdh6_30_demos_per_minute", None)  # superseded by the per-case rates
-    cases = results.setdefault("cases_ready_hand" if args.ready_hand else "cases", {})
+    section = "cases_ready_hand" if args.ready_hand else "cases"
     for case in args.cases.split(","):
         task, hand = case.split("/")
-        entry = cases[case] if args.rates_only else success_over_seeds(task, hand, args.ready_hand)
+        stored = _load().get(section, {})
+        entry = stored[case] if args.rates_only else success_over_seeds(task, hand, args.ready_hand)
         if not args.skip_workers:
             rate = entry["success_rate"]
             entry["collect"] = {
                 str(w): demos_per_minute(task, hand, w, rate, args.ready_hand) for w in (1, 2)
             }
-        cases[case] = entry
         print(case, entry, flush=True)
-        OUT.parent.mkdir(parents=True, exist_ok=True)
-        OUT.write_text(json.dumps(results, indent=2) + "\n")
+        _store(section, case, entry)
+
+
+def _load() -> dict:
+    return json.loads(OUT.read_text()) if OUT.exists() else {}
+
+
+def _store(section: str, case: str, entry: dict) -> None:
+    """Read, update, write at once: two runs side by side (one per hand start) keep each other's cases."""
+    results = _load()
+    results.update(machine=platform.processor() or platform.machine(), cpus=os.cpu_count(), control_freq=30)
+    results.pop("collect_lift_fdh6_30_demos_per_minute", None)  # superseded by the per-case rates
+    results.setdefault(section, {})[case] = entry
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(results, indent=2) + "\n")
 
 
 if __name__ == "__main__":  # spawn workers re-import this file
