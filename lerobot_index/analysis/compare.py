@@ -16,8 +16,11 @@ Output layout (OUT = --output-dir):
     OUT/results.md, results.json, funnel.png
 
 Each step is skipped when its `.done` marker exists; an interrupted training resumes from its last
-checkpoint (LeRobot's `--resume`), any other interrupted step is redone from scratch. `run.json` holds the
-exact commands, the resolved configuration, the git commit, start / end time and wall seconds.
+checkpoint (LeRobot's `--resume`), any other interrupted step is redone from scratch. With a results store
+(`ResultsStore`, `--results-dir`) the markers and records of finished steps also come from another machine,
+and a recorded step is redone only when a step still to run needs its data or checkpoint (`Comparison.plan`).
+`run.json` holds the exact commands, the resolved configuration, the git commit, start / end time and wall
+seconds.
 """
 
 from __future__ import annotations
