@@ -288,8 +288,7 @@ class Comparison:
 
     def policy_checkpoint(self, name: str) -> Path:
         """What is evaluated: the last training stage's last checkpoint."""
-        stage = "train_stage1" if self.config.runs[name].single_stage else "train_stage2"
-        return last_checkpoint(self.run_dir(name) / stage / "train")
+        return last_checkpoint(self.out / self.last_stage(name) / "train")
 
     def stage1_checkpoint(self, name: str) -> Path:
         run = self.config.runs[name]
@@ -340,13 +339,11 @@ class Comparison:
     def stage_trained(self, name: str, stage: int) -> bool:
         """Whether this machine holds the finished checkpoint of a run's stage (a half-trained copy of a stage
         recorded finished in a results store is not)."""
-        last = self.run_dir(name) / f"train_stage{stage}" / "train" / "checkpoints" / "last"
-        steps = self.config.stage_steps(self.config.runs[name], stage)
         from lerobot.common.train_utils import get_step_identifier
 
-        return (last / "pretrained_model").is_dir() and last.resolve().name == get_step_identifier(
-            steps, steps
-        )
+        model = last_checkpoint(self.run_dir(name) / f"train_stage{stage}" / "train")
+        steps = self.config.stage_steps(self.config.runs[name], stage)
+        return model.is_dir() and model.parent.resolve().name == get_step_identifier(steps, steps)
 
     def last_stage(self, name: str) -> str:
         stage = "train_stage1" if self.config.runs[name].single_stage else "train_stage2"
@@ -424,15 +421,12 @@ class Comparison:
             recorded = _read_record(folder) if self.is_done(step) else None
             (folder / ".done").unlink(missing_ok=True)
             self._run_step(step, folder)
-            self._check_reproduced(step, recorded, _read_record(folder))
+            record = _read_record(folder)
+            self._check_reproduced(step, recorded, record)
             if self.store is not None:
                 self.store.export(self.out, step.folder)
             logger.info(
-                "[%d/%d] %-36s finished in %s",
-                index,
-                len(steps),
-                step.folder,
-                _hms(_read_record(folder)["wall_s"]),
+                "[%d/%d] %-36s finished in %s", index, len(steps), step.folder, _hms(record["wall_s"])
             )
         results = self.report()
         if self.store is not None:
