@@ -25,6 +25,7 @@ seconds.
 
 from __future__ import annotations
 
+import gzip
 import json
 import logging
 import os
@@ -737,7 +738,7 @@ class ResultsStore:
     the recorded one (`dataset_fingerprint`)."""
 
     SKIPPED_DIRS = frozenset({"train", "dataset", "videos"})
-    MAX_BYTES = 5_000_000
+    MAX_BYTES = 5_000_000  # a larger record is stored gzip-compressed (an eval's episodes: 5 MB -> 0.8 MB)
 
     def __init__(self, root: Path):
         self.root = Path(root)
@@ -756,6 +757,9 @@ class ResultsStore:
             source = self.root / folder
             if (source / ".done").is_file() and not (out / folder / ".done").is_file():
                 shutil.copytree(source, out / folder, dirs_exist_ok=True)
+                for packed in (out / folder).rglob("*.gz"):
+                    packed.with_suffix("").write_bytes(gzip.decompress(packed.read_bytes()))
+                    packed.unlink()
                 imported.append(folder)
         return imported
 
@@ -765,10 +769,15 @@ class ResultsStore:
             relative = path.relative_to(source)
             if not path.is_file() or self.SKIPPED_DIRS & set(relative.parts[:-1]):
                 continue
-            if path.suffix == ".hdf5" or path.stat().st_size > self.MAX_BYTES:
+            if path.suffix == ".hdf5":
                 continue
             target = self.root / folder / relative
             target.parent.mkdir(parents=True, exist_ok=True)
+            if path.stat().st_size > self.MAX_BYTES:
+                packed = gzip.compress(path.read_bytes(), mtime=0)  # mtime=0: the same record, the same bytes
+                if len(packed) <= self.MAX_BYTES:
+                    target.with_name(target.name + ".gz").write_bytes(packed)
+                continue
             shutil.copy2(path, target)
         shutil.copy2(out / "config.json", self.root / "config.json")
 

@@ -134,6 +134,22 @@ def test_export_keeps_records_and_leaves_out_checkpoints_datasets_videos_and_dem
     }
 
 
+def test_a_record_over_the_size_limit_comes_back_byte_identical_from_its_compressed_copy(tmp_path):
+    out, store = tmp_path / "out", ResultsStore(tmp_path / "store")
+    (out / "config.json").parent.mkdir(parents=True)
+    (out / "config.json").write_text("{}")
+    _record(out / "runs/act/eval")
+    episodes = json.dumps([{"seed": i, "steps": list(range(i % 60))} for i in range(40_000)]).encode()
+    assert len(episodes) > ResultsStore.MAX_BYTES
+    (out / "runs/act/eval/episodes.json").write_bytes(episodes)
+    store.export(out, "runs/act/eval")
+    assert not (store.root / "runs/act/eval/episodes.json").exists()
+    fresh = tmp_path / "fresh"
+    assert store.import_records(fresh, ["runs/act/eval"]) == ["runs/act/eval"]
+    assert (fresh / "runs/act/eval/episodes.json").read_bytes() == episodes
+    assert not list(fresh.rglob("*.gz"))
+
+
 def test_a_rebuilt_dataset_with_other_actions_is_refused():
     convert = Step("data/convert", run=lambda d: {})
     with pytest.raises(RuntimeError, match="differs from the one the recorded runs trained on"):
