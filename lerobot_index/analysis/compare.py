@@ -739,6 +739,7 @@ class ResultsStore:
 
     SKIPPED_DIRS = frozenset({"train", "dataset", "videos"})
     MAX_BYTES = 5_000_000  # a larger record is stored gzip-compressed (an eval's episodes: 5 MB -> 0.8 MB)
+    PACKED = ".store.gz"  # only the store's own compressed copies: a step's own .gz outputs stay as they are
 
     def __init__(self, root: Path):
         self.root = Path(root)
@@ -757,8 +758,10 @@ class ResultsStore:
             source = self.root / folder
             if (source / ".done").is_file() and not (out / folder / ".done").is_file():
                 shutil.copytree(source, out / folder, dirs_exist_ok=True)
-                for packed in (out / folder).rglob("*.gz"):
-                    packed.with_suffix("").write_bytes(gzip.decompress(packed.read_bytes()))
+                for packed in (out / folder).rglob(f"*{self.PACKED}"):
+                    packed.with_name(packed.name.removesuffix(self.PACKED)).write_bytes(
+                        gzip.decompress(packed.read_bytes())
+                    )
                     packed.unlink()
                 imported.append(folder)
         return imported
@@ -776,7 +779,9 @@ class ResultsStore:
             if path.stat().st_size > self.MAX_BYTES:
                 packed = gzip.compress(path.read_bytes(), mtime=0)  # mtime=0: the same record, the same bytes
                 if len(packed) <= self.MAX_BYTES:
-                    target.with_name(target.name + ".gz").write_bytes(packed)
+                    target.with_name(target.name + self.PACKED).write_bytes(packed)
+                else:
+                    logger.warning("%s: %d bytes compressed, not stored (too large)", path, len(packed))
                 continue
             shutil.copy2(path, target)
         shutil.copy2(out / "config.json", self.root / "config.json")

@@ -147,7 +147,7 @@ def test_a_record_over_the_size_limit_comes_back_byte_identical_from_its_compres
     fresh = tmp_path / "fresh"
     assert store.import_records(fresh, ["runs/act/eval"]) == ["runs/act/eval"]
     assert (fresh / "runs/act/eval/episodes.json").read_bytes() == episodes
-    assert not list(fresh.rglob("*.gz"))
+    assert not list(fresh.rglob(f"*{ResultsStore.PACKED}"))
 
 
 def test_a_rebuilt_dataset_with_other_actions_is_refused():
