@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up the pinned environment (uv.lock) and run the main job or the test suite. Idempotent.
 #   ./run.sh demo [args]   scripted demos -> dataset -> train -> eval -> report   (lerobot-index demo)
-#   ./run.sh test [args]   the whole test suite, slow end-to-end tests included (pytest)
+#   ./run.sh test [args]   the whole test suite, slow end-to-end tests included (pytest, in parallel)
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -44,7 +44,9 @@ case "$cmd" in
     ;;
   test)
     setup
-    exec .venv/bin/python -m pytest "$@"
+    # One worker per core (at most 4), whole test files per worker so each file's fixtures are built once.
+    # PYTEST_WORKERS=0 runs everything in this one process (e.g. for pdb).
+    exec .venv/bin/python -m pytest -n "${PYTEST_WORKERS:-auto}" --maxprocesses=4 --dist loadfile "$@"
     ;;
   setup)
     setup
