@@ -1,11 +1,13 @@
-"""Scripted NutAssemblyRound expert (GR-1 + dexterous hand): pinch the round nut's handle, put it on the peg.
+"""Scripted NutAssemblyRound expert (GR-1 + dexterous hand): pinch the round nut's ring, put it on the peg.
 
-Phases: pre (above the handle, wrist turned, hand pre-shaped) -> descend -> close -> settle -> lift -> move
-(carry, wrist straightening) -> align (hole over the peg) -> lower (down the peg) -> release (once the ring
-is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
-The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile.
-Measured: 3 successes in seeds 0-49 (5, 31, 46); most episodes lose the nut from the handle pinch (slips in
-the lift, falls in the carry) or wedge it tilted on the peg. See the facts below before tuning.
+Phases: pre (above the pinch point, wrist turned, hand pre-shaped) -> descend -> close -> settle -> lift ->
+move (carry, wrist straightening) -> align (hole over the peg) -> lower (down the peg) -> release (once the
+ring is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
+The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
+where on the ring the pinch goes.
+Measured (benchmarks/results/experts.json): 8 successes in seeds 0-49 (16 %; the handle pinch this replaced:
+3, 6 %). Most failures now lose the nut in the carry: it slides down out of the pinch 40-50 steps after the
+lift starts, at a carry of 0.05 m/s as at 0.14 m/s; see the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
 frame `robot0_base`):
@@ -22,20 +24,30 @@ frame `robot0_base`):
 - Wrist turn psi (palm-down orientation turned about the vertical) at the nut: to the right (+psi) reached
   within 3 degrees up to 75 (nut at y -0.12) or 60 (y -0.22); toward the midline only to about -30..-45,
   with 10-20 degrees of orientation error (the right shoulder roll is at its limit). Limits used: +70/-35.
-- The pinch closes along the hand's forward axis (thumb under the palm, fingers curling back), so the
-  handle is taken across its width: the wrist turns so the handle lies along the hand's lateral axis.
-  Handles whose turn lies beyond those limits (pointing at the robot within 20 degrees, or needing more
-  than 35 degrees toward the midline) are pinched obliquely at the limit; those grasps mostly fail, and
-  so do turns past about 55 degrees to the right.
-- The grasp is weak about the pinch axis: the nut's centre is 6 cm beside the pinch, and lifted it tilts
-  15-65 degrees (hanging from the handle), more as the low-gain fingers keep creeping closed (ring and
-  little finger, beyond the handle's tip, go from 0.5 to 1.2 rad over 60 steps) and often slips out.
+- The pinch closes along the hand's forward axis (thumb under the palm, fingers curling back), so it takes
+  a part about 3 cm across: the handle across its width, or the ring's wall (2.3 cm) radially. The ring is
+  pinched: the wrist turns so that a point of the ring lies straight ahead of the hand, thumb in the hole,
+  fingertips outside, which any nut yaw allows within the wrist's limits, and the nut's centre of mass
+  (~1 cm from its centre toward the handle, estimated from the geometry) sits 3.8-4.4 cm from the pinch
+  instead of ~6 cm beside it.
+- The handle pinch it replaced tilted the lifted nut 15-65 degrees (hanging from the handle, the torque about
+  the pinch axis held only by the two fingertips' friction) and failed for handles whose turn lay beyond the
+  wrist's limits; the ring pinch lifts it tilted 7-12 degrees (seeds 0-16). What still fails is the hold: the
+  thumb's pitch (kp 2, at 0.9-1.0 of its 1.22 rad target) gives way, the little and ring fingers past the
+  wall keep curling, and the nut slides out downward within ~50 steps. The model's friction is already
+  elliptic with impratio 20, so this is not MuJoCo's soft-friction creep; our guess (not measured) is that
+  the fingertips' closing arc, which runs down the wall, pushes the nut down. Tried on 4-10 seeds each and
+  no better: keeping the wrist turned through the carry, faster carries, the little and ring fingers held
+  open, the hand pitched 15 degrees fingers-down, dragging the nut along the table to beside the peg before
+  lifting (1 of 4; it slid out during the 14 cm rise instead), and an inside-out grasp (index, middle and
+  thumb spread inside the hole: never lifted).
 - OSC realises only about a quarter of each commanded step per control step far from the target, so the
   carry commands 0.02-0.03 m steps. Re-measuring the in-hand offset every step while carrying makes a
   feedback loop (the nut swings back, the target moves forward, the hand chases it) that flung the nut:
   the offset is measured once after the lift and only low-pass tracked near the peg.
-- With the wrist straight the nut centre sits about 11 cm in front of the grip site, whichever side the
-  handle was taken from, so the wrist straightens (2 degrees a step) on the way to the peg.
+- With the wrist straight the nut's centre sits in front of the grip site (5.3 cm measured, seed 0) wherever
+  the ring was taken, so the wrist straightens (2 degrees a step) on the way to the peg: the grip site then
+  stays within reach of the place targets.
 - A nut held on while it is pushed down the peg wedges tilted half way; released once its ring is around
   the peg top it slides down on its own more often. The hole's axis (not the centre of a tilted nut) is
   lined up with the peg.
@@ -62,15 +74,19 @@ class NutParams(PinchParams):
     grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.068)
     move_step: float = 0.025
     """Speed cap (m per step) of the carry's servo command (OSC realises about a quarter of it per step)."""
-    along_handle: float = 0.012
-    """Pinch point beyond the handle site, outward along the handle (m): the fingers clear the ring."""
+    ring_radius: float = 0.0425
+    """Pinch point's distance from the nut's centre (m): the middle of the ring's wall (radii 3.1-5.4 cm)."""
     carry_clearance: float = 0.05
     """Nut centre above the peg top while it is carried over the peg (m)."""
     lower_step: float = 0.012
     """Speed cap (m per step) while the nut slides down the peg."""
     release_depth: float = 0.02
     """Nut centre below the peg top when the hand opens (m): the ring is around the peg and slides down it
-    on its own. Held on, a nut hanging tilted from its handle wedges on the peg half way down."""
+    on its own. Held on, a nut hanging tilted from the hand wedges on the peg half way down."""
+    handle_clearance_deg: float = 60.0
+    """Preferred angle about the nut's axis between the pinch point and the handle (degrees): far enough that
+    the fingers miss the handle, near enough that the nut's mass (shifted ~1 cm toward the handle) hangs
+    closer under the pinch."""
 
     @classmethod
     def sample(cls, rng: np.random.Generator, hand: str = "fdh6") -> NutParams:
@@ -88,19 +104,16 @@ class NutParams(PinchParams):
                 "lift_height": rng.uniform(0.17, 0.2),
             },
             move_step=rng.uniform(0.02, 0.03),
-            along_handle=rng.uniform(0.008, 0.016),
+            ring_radius=rng.uniform(0.0415, 0.0435),
             carry_clearance=rng.uniform(0.04, 0.06),
             lower_step=rng.uniform(0.008, 0.014),
             release_depth=rng.uniform(0.015, 0.03),
+            handle_clearance_deg=rng.uniform(55.0, 65.0),
         )
 
 
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
-
-
 class NutAssemblyExpert(TopPinchExpert):
-    """Pinch the handle, lift, carry the nut's hole over the round peg, lower, release, retreat."""
+    """Pinch the ring, lift, carry the nut's hole over the round peg, lower, release, retreat."""
 
     params_class = NutParams
     max_wrist_turn = np.radians(70.0)
@@ -143,31 +156,31 @@ class NutAssemblyExpert(TopPinchExpert):
         return self.to_base(env.sim.data.xpos[env.peg2_body_id])
 
     def handle_dir(self) -> np.ndarray:
-        d = self.object_base() - self.nut_centre()
+        d = self.to_base(self.sim.object_point()) - self.nut_centre()
         d[2] = 0.0
         return d / max(np.linalg.norm(d), 1e-9)
 
     def object_yaw(self) -> float:
-        """The wrist turn that lays the handle along the hand's lateral axis (pinch across its width).
-
-        Two turns 180 degrees apart do it; of those (and their clipped versions) the one nearest the ideal
-        turn within the wrist's asymmetric limits is taken, so a handle pointing at the robot is pinched with
-        the wrist turned right, where it has more room."""
-        phi = np.arctan2(*self.handle_dir()[1::-1])
-        best, best_err = 0.0, np.inf
-        for ideal in (_wrap(phi - np.pi / 2), _wrap(phi + np.pi / 2)):
-            yaw = float(np.clip(ideal, -self.max_wrist_turn_left, self.max_wrist_turn))
-            if abs(ideal - yaw) < best_err:
-                best, best_err = yaw, abs(ideal - yaw)
-        return best
+        """The wrist turn for the ring pinch: the pinch point lies straight ahead of the hand, across the
+        ring's wall, so the turn picks the point on the ring. Of the turns within the wrist's asymmetric
+        limits, the one whose point is `handle_clearance_deg` from the handle (never under 45 degrees: the
+        fingers would land on it), with a small preference for straighter wrists."""
+        phi = float(np.arctan2(*self.handle_dir()[1::-1]))
+        turns = np.linspace(-self.max_wrist_turn_left, self.max_wrist_turn, 43)
+        separation = np.abs((turns - phi + np.pi) % (2 * np.pi) - np.pi)
+        cost = np.abs(separation - np.radians(self.p.handle_clearance_deg)) + 0.1 * np.abs(turns)
+        cost[separation < np.radians(45.0)] += 10.0
+        return float(turns[np.argmin(cost)])
 
     def align_to_object(self) -> None:
         self.grasp_yaw = self.object_yaw()
         self.set_wrist(self.grasp_yaw)
 
-    def grasp_target(self) -> np.ndarray:
-        along = self.p.along_handle * self.handle_dir()
-        return self.anchor + along + self.yaw @ np.asarray(self.p.grasp_offset)
+    def object_base(self) -> np.ndarray:
+        """The pinch point: on the ring's wall, `ring_radius` from the nut's centre straight ahead of the
+        hand (turned by the grasp's wrist turn), at the centre's height."""
+        ahead = np.array([np.cos(self.grasp_yaw), np.sin(self.grasp_yaw), 0.0])
+        return self.nut_centre() + self.p.ring_radius * ahead
 
     def set_wrist(self, yaw: float) -> None:
         self.yaw = Rotation.from_euler("z", yaw).as_matrix()
@@ -206,8 +219,8 @@ class NutAssemblyExpert(TopPinchExpert):
     def hole_point(self) -> np.ndarray:
         """Where the hole's axis crosses the height of the peg top: the point to put on the peg axis.
 
-        A nut hanging from its handle tilts (15-40 degrees measured); lined up by its centre it meets the
-        peg top off-centre and wedges, lined up by its axis it slides on."""
+        A lifted nut hangs tilted (7-12 degrees from the ring pinch, 15-40 from the old handle pinch); lined
+        up by its centre it meets the peg top off-centre and wedges, lined up by its axis it slides on."""
         centre = self.nut_centre()
         _, r = self.sim.base_pose()
         axis = (r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3))[:, 2]
@@ -246,8 +259,8 @@ class NutAssemblyExpert(TopPinchExpert):
             return self.regrasp()
         carry = PEG_TOP_Z + p.carry_clearance
         if phase in ("move", "align"):
-            # the wrist straightens on the way: held straight, the nut's centre sits 11 cm in front of the
-            # grip site whichever side the handle was taken from, so the grip site stays within reach
+            # the wrist straightens on the way: held straight, the nut's centre sits in front of the grip
+            # site wherever the ring was taken, so the grip site stays within reach
             self.turn_wrist_towards(0.0)
             nut, peg = self.hole_point(), self.peg()
             off = float(np.linalg.norm(nut[:2] - peg[:2]))
@@ -269,7 +282,7 @@ class NutAssemblyExpert(TopPinchExpert):
             if self.t_phase >= 15:
                 self.goto("retreat")
             return self.release_at, hand
-        # retreat: back toward the robot and up, off the handle
+        # retreat: back toward the robot and up, off the ring
         back = np.array([-0.03, 0.0, 0.03]) if self.t_phase < 15 else np.array([-0.08, 0.0, 0.12])
         held_off = self.first_success is not None and self.steps - self.first_success >= p.hold_after_success
         if held_off and self.t_phase >= 10:

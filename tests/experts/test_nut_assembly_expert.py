@@ -1,12 +1,15 @@
 """The scripted NutAssemblyRound expert's demo, replayed the way robosuite's player replays it."""
 
+import numpy as np
 import pytest
 
+from lerobot_index.experts.episodes import make_expert_env
+from lerobot_index.experts.nut_assembly import NutAssemblyExpert, NutParams
 from tests.experts.demo_replay import collect_and_replay
 
-SUCCEEDING_SEED = 5
-"""A seed whose scripted episode puts the nut on the peg (measured: 3 of seeds 0-49 do, 5, 26 and 46, as
-benchmarks/results/experts.json records; re-checked 26 succeeds, 31 fails)."""
+SUCCEEDING_SEED = 4
+"""A seed whose scripted episode puts the nut on the peg (measured: 8 of seeds 0-49 do, the first 4, 7 and 21,
+as benchmarks/results/experts.json records)."""
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +21,7 @@ def nut_replay(tmp_path_factory):
 def test_a_scripted_nut_assembly_demo_replays_every_recorded_configuration_exactly(nut_replay):
     summary, seed, errors = nut_replay.summary, nut_replay.seed, nut_replay.errors
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
-    assert errors.max() == 0.0  # 304 steps, bit-exact on the recording machine
+    assert errors.max() == 0.0  # bit-exact on the recording machine
 
 
 @pytest.mark.slow
@@ -26,3 +29,34 @@ def test_a_scripted_nut_assembly_episode_replays_to_the_recorded_success(nut_rep
     # it did not before the replay set OSC's nullspace posture to the recording's
     success = nut_replay.success
     assert success
+
+
+@pytest.fixture(scope="module")
+def pinches_over_nut_yaws():
+    """Per placement (ten seeds; robosuite's sampler turns the nut to any yaw) the expert's grasp plan: the
+    pinch point's angle about the nut's axis away from the handle, the wrist turn, the pinch's radius."""
+    env = make_expert_env("NutAssemblyRound")
+    plans = []
+    for seed in range(10):
+        env.reset(seed=seed)
+        expert = NutAssemblyExpert(env.sim, NutParams())
+        pinch, handle = expert.object_base() - expert.nut_centre(), expert.handle_dir()
+        between = np.arctan2(pinch[1], pinch[0]) - np.arctan2(handle[1], handle[0])
+        between = abs((between + np.pi) % (2 * np.pi) - np.pi)
+        plans.append((np.degrees(between), np.degrees(expert.grasp_yaw), np.linalg.norm(pinch[:2])))
+    env.close()
+    return np.array(plans)
+
+
+def test_the_ring_pinch_keeps_the_fingers_off_the_handle_at_every_nut_yaw(pinches_over_nut_yaws):
+    assert pinches_over_nut_yaws[:, 0].min() >= 45.0
+
+
+def test_the_ring_pinch_turns_the_wrist_only_within_its_reachable_range(pinches_over_nut_yaws):
+    turns = pinches_over_nut_yaws[:, 1]
+    assert turns.min() >= -35.0 - 1e-6 and turns.max() <= 70.0 + 1e-6
+
+
+def test_the_pinch_point_lies_on_the_rings_wall(pinches_over_nut_yaws):
+    radii = pinches_over_nut_yaws[:, 2]
+    assert radii.min() > 0.031 and radii.max() < 0.054  # between the hole (3.1 cm) and the outside (5.4 cm)
