@@ -450,8 +450,9 @@ class Comparison:
         if before is not None and before != after:
             raise RuntimeError(
                 f"the dataset rebuilt in {step.folder} differs from the one the recorded runs trained on "
-                f"(action fingerprint {after} vs {before}): the experts or the converter changed since; "
-                "start a fresh results store to compare on the new data"
+                f"(action fingerprint {after} vs {before}): the experts or the converter changed since, or "
+                "this machine's CPU differs from the one that collected it (MuJoCo is bit-exact on one CPU "
+                "type, not across them); start a fresh results store to compare on the new data"
             )
 
     def _run_step(self, step: Step, folder: Path) -> None:
