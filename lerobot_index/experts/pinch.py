@@ -269,7 +269,17 @@ class TopPinchExpert:
 
 
 class StackExpert(TopPinchExpert):
-    """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own."""
+    """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own.
+
+    Where the 24 failures of seeds 0-49 (open hand, 26/50) happen, traced: 15 had cubeA on cubeB (within
+    2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers push or tip it off)
+    or the retreat (9: the thumb, under the palm at cubeA's near face, stays in contact and drags or lifts
+    it off); 4 dropped cubeA in the carry or the lowering; 4 used up their regrasps; 1 ran out of time.
+    Tried over seeds 0-49 (open hand) and not kept: the hand pressed 2 cm lower while it opens, then a
+    retreat of (-3, 0, +4) cm first: 31/50, but with the ready hand 25/50 (from 32), a trade; added to
+    it, tracking cubeA's in-hand offset while aligning over cubeB 23-27/50, lowering to within 4 mm 29/50,
+    the thumb opening with the fingers 23-29/50; the thumb swung out sideways at the release, 7 of 23
+    seeds the base solved 8 of."""
 
     phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
     ends_on_timeout = True
