@@ -31,14 +31,19 @@ servo and episode scripts, not kept):
   within 1 cm (fingertips on the can), so it closes at the 30-step cap.
 - Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm,
   the tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the
-  hand lags), a stiffer servo integrating from 8 cm out, can bottom 9-12 cm above the walls and the can
-  pulled in to x <= 0.45 before the carry fix most of that.
+  hand lags), a stiffer servo integrating from 8 cm out and the can pulled in to x <= 0.45 before the carry
+  fix most of that. The carry height matters most: with the can's bottom 9-12 cm above the walls, the hand
+  (the forearm pressed on the upper arm) stalled for up to ~60 steps at the start of carries from bin1's far
+  half, and 17 of the 18 cans at y < -0.18 failed (out of time or dropped); 5-7 cm above the walls, 9 of 18.
+- Release: in 6 of 50 seeds the opened fingers cannot uncurl past the can, which stays hooked in them and
+  rose with a straight-up retreat; backing off 12 cm horizontally against the fingers first lets the
+  compartment's near wall strip it off (4 of those 6 then succeed).
 
-Measured (seeds 0-49, `run_expert_episode` logic): 21/50 succeed; mean episode 371 steps (of the 400-step
-horizon), ~14 s per episode on a shared 2-core CPU. Remaining failures: 20 drop the can in bin1 or before
-the walls (the tilted can slips out or catches a wall during the carry), 5 drop it in bin2 short of the
-compartment, 3 still carry it over the compartment when the horizon ends, 1 other. The slow approach and
-descent (40-90 steps each) are what leave the carry short of time.
+Measured (seeds 0-49, `benchmarks/bench_experts.py`): 33/50 succeed (21/50 before the lower carry and the
+backing-off retreat), with the ready hand 34/50 (was 25/50). Remaining failures (open hand): 7 drop the can
+during the carry (5 of them in bin1, within ~40 steps of the carry's start, the can tilted ~37 degrees in the
+hand), 5 use up their regrasps or run out of time before the lift, 3 drop it short of the compartment, 2
+keep it hooked.
 """
 
 from __future__ import annotations
@@ -57,6 +62,10 @@ WALL_TOP_Z = -0.05
 """Top of both bins' walls and dividers in the base frame (m)."""
 MAX_CARRY_X = 0.45
 """Farthest the can's centre is carried (base x, m); bin1's far wall stands at x 0.59."""
+STRIP_DISTANCE = 0.12
+"""How far the hand backs off horizontally after the release, before rising (m)."""
+STRIP_STEPS = 20
+"""Control steps of that back-off."""
 CAN_BOTTOM = 0.06
 """Can centre above its bottom (m)."""
 
@@ -78,8 +87,8 @@ class PickPlaceParams(PinchParams):
     """Servo gain while carrying and retreating."""
     carry_speed: float = 0.01
     """Speed of the carry's set-point (m per control step)."""
-    carry_clearance: float = 0.105
-    """Can bottom above the wall tops while carried (m)."""
+    carry_clearance: float = 0.06
+    """Can bottom above the wall tops while carried (m); 9-12 cm made the carry stall (module docstring)."""
     place_xy: tuple[float, float] = (0.485, 0.485)
     """Where the can's centre is put down in bin2's compartment (base x, y)."""
     place_yaw_deg: float = 65.0
@@ -114,7 +123,7 @@ class PickPlaceParams(PinchParams):
             hand_pitch_deg=rng.uniform(20.0, 30.0),
             travel_gain=rng.uniform(2.0, 3.0),
             carry_speed=rng.uniform(0.008, 0.012),
-            carry_clearance=rng.uniform(0.09, 0.12),
+            carry_clearance=rng.uniform(0.05, 0.07),
             place_xy=(rng.uniform(0.47, 0.50), rng.uniform(0.47, 0.50)),
             place_yaw_deg=rng.uniform(55.0, 75.0),
             place_pitch_deg=rng.uniform(-5.0, 5.0),
@@ -177,6 +186,8 @@ class PickPlaceCanExpert(TopPinchExpert):
             self.carrot = pos.copy()
         elif phase == "retreat":
             self.retreat_from = self.sim.eef_pose_base()[0]
+            along_fingers = self.place_rot @ self.can_in_hand * np.array([1.0, 1.0, 0.0])
+            self.strip = -STRIP_DISTANCE * along_fingers / np.linalg.norm(along_fingers)
 
     def grip_for(self, can: np.ndarray, hand_rot: np.ndarray) -> np.ndarray:
         """Grip-site target that puts the held can's centre at `can` with the hand at `hand_rot`."""
@@ -222,8 +233,10 @@ class PickPlaceCanExpert(TopPinchExpert):
             if self.t_phase >= p.release_steps + 8:
                 self.goto("retreat")
             return down, hand
-        # retreat: straight up, clear of the can and the walls
-        target = self.retreat_from + np.array([0.0, 0.0, p.retreat_height])
-        if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
-            self.done = self.done or self.t_phase > 10
+        # retreat: back against the fingers' direction first, so the compartment's wall strips off a can still
+        # hooked in the curled fingers (they cannot uncurl past it), then up, clear of the can and the walls
+        stripping = self.t_phase < STRIP_STEPS
+        target = self.retreat_from + self.strip + np.array([0.0, 0.0, 0.0 if stripping else p.retreat_height])
+        if not stripping and self._dist is not None and self._dist < 0.02:
+            self.done = self.done or self.t_phase > STRIP_STEPS + 10
         return target, release

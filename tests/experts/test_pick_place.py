@@ -1,13 +1,16 @@
 import numpy as np
 import pytest
 
-from lerobot_index.experts.episodes import EXPERTS
+from lerobot_index.experts import pick_place
+from lerobot_index.experts.episodes import EXPERTS, make_expert_env, run_expert_episode
 from lerobot_index.experts.pick_place import PickPlaceCanExpert, PickPlaceParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 5
-"""A seed whose scripted episode succeeds (measured with the current expert: 5, 7, 8 and 11 of seeds 1-11
-tried; none of their open-loop replays keeps the can in the hand to the bin)."""
+"""A seed whose scripted episode succeeds (measured with the current expert: 1, 5, 6, 7, 8, 9 and 11 of seeds
+1-11)."""
+HOOKED_SEEDS = (1, 14)
+"""Seeds whose can stays hooked in the opened fingers (measured on seeds 0-49: 1, 2, 14, 22, 38, 42)."""
 
 
 def test_pickplacecan_has_a_registered_expert_whose_style_varies_per_episode():
@@ -24,9 +27,32 @@ def can_replay(tmp_path_factory):
 def test_a_scripted_pickplacecan_demo_replays_every_recorded_configuration_exactly(can_replay):
     summary, seed, errors = can_replay.summary, can_replay.seed, can_replay.errors
     assert summary["demos"] == 1 and seed == SUCCEEDING_SEED  # the first seed tried succeeded
-    assert errors.max() == 0.0  # 378 steps, bit-exact on the recording machine
+    assert errors.max() == 0.0  # bit-exact on the recording machine
 
 
 def test_a_scripted_pickplacecan_episode_replays_to_the_recorded_success(can_replay):
     success = can_replay.success
     assert success
+
+
+@pytest.fixture(scope="module")
+def can_env():
+    env = make_expert_env("PickPlaceCan")
+    yield env
+    env.close()
+
+
+@pytest.mark.slow
+def test_backing_off_before_rising_frees_a_can_left_hooked_in_the_fingers(can_env, monkeypatch):
+    """Seeds 1 and 14: the opened fingers cannot uncurl past the can, and a retreat straight up carries it
+    off (measured, 6 of seeds 0-49); backing off first lets the compartment's wall strip it off."""
+    for seed in HOOKED_SEEDS:
+        with monkeypatch.context() as patch:
+            patch.setattr(pick_place, "STRIP_DISTANCE", 0.0)
+            straight_up = run_expert_episode(can_env, seed)
+            carried_off = can_env.sim.hand_object_contacts() > 0
+        if carried_off:
+            assert not straight_up.success
+            assert run_expert_episode(can_env, seed).success
+            return
+    pytest.fail(f"no seed of {HOOKED_SEEDS} left the can hooked in the fingers: pick other seeds")
