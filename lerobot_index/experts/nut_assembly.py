@@ -5,9 +5,10 @@ move (carry, wrist straightening) -> align (hole over the peg) -> lower (down th
 ring is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
 where on the ring the pinch goes.
-Measured (benchmarks/results/experts.json): 8 successes in seeds 0-49 (16 %; the handle pinch this replaced:
-3, 6 %). Most failures now lose the nut in the carry: it slides down out of the pinch 40-50 steps after the
-lift starts, at a carry of 0.05 m/s as at 0.14 m/s; see the facts below before tuning.
+Measured (benchmarks/results/experts.json): 25 successes in seeds 0-49 (50 %), 24 with the ready hand. Before
+the hand held its joints where the ring stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on
+toward the grasp pose: 8 (the nut slid down out of the pinch 40-50 steps after the lift starts); the handle
+pinch before the ring pinch: 3. See the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
 frame `robot0_base`):
@@ -32,9 +33,10 @@ frame `robot0_base`):
   instead of ~6 cm beside it.
 - The handle pinch it replaced tilted the lifted nut 15-65 degrees (hanging from the handle, the torque about
   the pinch axis held only by the two fingertips' friction) and failed for handles whose turn lay beyond the
-  wrist's limits; the ring pinch lifts it tilted 7-12 degrees (seeds 0-16). What still fails is the hold: the
+  wrist's limits; the ring pinch lifts it tilted 7-12 degrees (seeds 0-16). What failed was the hold: the
   thumb's pitch (kp 2, at 0.9-1.0 of its 1.22 rad target) gives way, the little and ring fingers past the
-  wall keep curling, and the nut slides out downward within ~50 steps. The model's friction is already
+  wall keep curling, and the nut slid out downward within ~50 steps, until the hand was held where the ring
+  stopped it (`NutParams.squeeze`, as PickPlaceCan's can). The model's friction is already
   elliptic with impratio 20, so this is not MuJoCo's soft-friction creep; our guess (not measured) is that
   the fingertips' closing arc, which runs down the wall, pushes the nut down. Tried on 4-10 seeds each and
   no better: keeping the wrist turned through the carry, faster carries, the little and ring fingers held
@@ -83,6 +85,10 @@ class NutParams(PinchParams):
     release_depth: float = 0.02
     """Nut centre below the peg top when the hand opens (m): the ring is around the peg and slides down it
     on its own. Held on, a nut hanging tilted from the hand wedges on the peg half way down."""
+    squeeze: float = 0.2
+    """Hand joints held this far (rad) past where the ring stopped them, from the lift on: driven on toward
+    the grasp pose, the little and ring fingers past the wall kept curling and the nut slid out (module
+    docstring); held, 25 of seeds 0-49 succeeded with 0.15 rad and 26 with 0.3 (8 before)."""
     handle_clearance_deg: float = 60.0
     """Preferred angle about the nut's axis between the pinch point and the handle (degrees): far enough that
     the fingers miss the handle, near enough that the nut's mass (shifted ~1 cm toward the handle) hangs
@@ -109,6 +115,7 @@ class NutParams(PinchParams):
             lower_step=rng.uniform(0.008, 0.014),
             release_depth=rng.uniform(0.015, 0.03),
             handle_clearance_deg=rng.uniform(55.0, 65.0),
+            squeeze=rng.uniform(0.15, 0.3),
         )
 
 
@@ -194,6 +201,8 @@ class NutAssemblyExpert(TopPinchExpert):
     # ---- phases after the grasp -------------------------------------------------------------------------
     def goto(self, phase: str) -> None:
         super().goto(phase)
+        if phase == "lift":
+            self.hold_pose = self.hold_where_stopped(self.p.squeeze)
         if phase == "move":
             self.wrist_yaw = self.grasp_yaw
             self.in_hand = self.measured_in_hand()
@@ -252,7 +261,7 @@ class NutAssemblyExpert(TopPinchExpert):
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
         if phase == "lift":
-            return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.grasp_pose)
+            return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.hold_pose)
         if phase in ("move", "align", "lower") and self.dropped():
             self.servo.max_step = p.max_step
             self.set_wrist(0.0)
@@ -268,7 +277,7 @@ class NutAssemblyExpert(TopPinchExpert):
                 self.goto("align")
             elif phase == "align" and off < 0.006 and self.t_phase > 3:
                 self.goto("lower")
-            return self.over_peg(carry, track=0.1 if phase == "align" else 0.0), self.grasp_pose
+            return self.over_peg(carry, track=0.1 if phase == "align" else 0.0), self.hold_pose
         if phase == "lower":
             target = self.over_peg(self.table_nut_z + 0.01, track=0.1)
             nut_z = self.nut_centre()[2]
@@ -276,9 +285,9 @@ class NutAssemblyExpert(TopPinchExpert):
             stalled = self.t_phase > 20 and self.nut_z_log[-15] - nut_z < 0.003
             if (nut_z < PEG_TOP_Z - p.release_depth or stalled) and self.t_phase > 3:
                 self.goto("release")
-            return target, self.grasp_pose
+            return target, self.hold_pose
         if phase == "release":
-            hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 10, "linear")
+            hand = closing(self.hold_pose, self.release_pose, self.t_phase / 10, "linear")
             if self.t_phase >= 15:
                 self.goto("retreat")
             return self.release_at, hand

@@ -177,8 +177,7 @@ class PickPlaceCanExpert(TopPinchExpert):
             # Hold the fingers where the can stopped them, plus a squeeze: left driving toward the grasp pose,
             # the low-gain fingers keep curling and roll the round can out of the pinch (measured: 3 of 4
             # seeds lost it within 3 s of a swaying hold; with the hold 4 of 4 kept it)
-            q = self.sim.hand_qpos() + self.p.squeeze
-            self.hold_pose = np.clip(self.sim.hand.joints_to_normalized(q), -1.0, 1.0)
+            self.hold_pose = self.hold_where_stopped(self.p.squeeze)
         if phase == "move":  # the can's actual place in the hand (hand frame), not the nominal one
             pos, r = self.sim.eef_pose_base()
             self.can_in_hand = r.T @ (self.object_base() - pos)

@@ -171,6 +171,14 @@ class TopPinchExpert:
         error = self.sim.hand_qpos() - self.sim.hand.normalized_to_joints(pose)
         return bool(np.abs(error).max() < tolerance)
 
+    def hold_where_stopped(self, squeeze: float) -> np.ndarray:
+        """Hand action that holds the joints where the object stopped them, plus `squeeze` (rad).
+
+        Left driving toward the grasp pose, the low-gain fingers keep curling and roll a round object out of
+        the pinch (measured: PickPlaceCan's can, NutAssemblyRound's ring)."""
+        q = self.sim.hand_qpos() + squeeze
+        return np.clip(self.sim.hand.joints_to_normalized(q), -1.0, 1.0)
+
     def hand_speed(self) -> float:
         """Fastest hand joint's motion since the previous control step (rad per step)."""
         q = self.sim.hand_qpos()

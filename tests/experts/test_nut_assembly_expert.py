@@ -8,8 +8,8 @@ from lerobot_index.experts.nut_assembly import NutAssemblyExpert, NutParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 4
-"""A seed whose scripted episode puts the nut on the peg (measured: 8 of seeds 0-49 do, the first 4, 7 and 21,
-as benchmarks/results/experts.json records)."""
+"""A seed whose scripted episode puts the nut on the peg (measured: 25 of seeds 0-49 do, among them 0, 2, 4, 7
+and 9, as benchmarks/results/experts.json records)."""
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +60,17 @@ def test_the_ring_pinch_turns_the_wrist_only_within_its_reachable_range(pinches_
 def test_the_pinch_point_lies_on_the_rings_wall(pinches_over_nut_yaws):
     radii = pinches_over_nut_yaws[:, 2]
     assert radii.min() > 0.031 and radii.max() < 0.054  # between the hole (3.1 cm) and the outside (5.4 cm)
+
+
+def test_the_hold_commands_each_hand_joint_the_squeeze_past_where_it_stopped():
+    env = make_expert_env("NutAssemblyRound")
+    try:
+        env.reset(seed=0)
+        expert = NutAssemblyExpert(env.sim, NutParams())
+        stopped = env.sim.hand_qpos()
+        hand = env.sim.hand
+        low, high = hand.normalized_to_joints(-np.ones(6)), hand.normalized_to_joints(np.ones(6))
+        commanded = hand.normalized_to_joints(expert.hold_where_stopped(0.2))
+    finally:
+        env.close()
+    np.testing.assert_allclose(commanded, np.clip(stopped + 0.2, low, high), atol=1e-9)
