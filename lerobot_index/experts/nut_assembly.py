@@ -10,7 +10,7 @@ the hand held its joints where the ring stopped them (plus a 0.15-0.3 rad squeez
 toward the grasp pose: 8 (the nut slid down out of the pinch 40-50 steps after the lift starts); the handle
 pinch before the ring pinch: 3. All 25 failures now run to the 400-step horizon (traced): 12 drop the nut on
 the way and are still on their last regrasp (it lies on the table 8-30 cm from the peg), 9 drop it beside the
-peg (2-6 cm off, leaning on it) while aligning or lowering, 4 bring it over the peg and run out of time
+peg (2-6 cm off, leaning on it) and their regrasps fail, 4 bring it over the peg and run out of time
 aligning (2) or wedge it on the peg top (2). See the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
