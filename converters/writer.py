@@ -105,6 +105,10 @@ def write_part(
         robot_type=robot_type,
         use_videos=any(f["dtype"] == "video" for f in features.values()),
         streaming_encoding=True,
+        # LeRobot's streaming encoder is made for live capture: with its queue full it drops the frame (under
+        # load a part lost 1 of 112 wrist frames and verification failed). A queue that holds the whole
+        # episode never drops one; memory is one episode's frames per camera at worst.
+        encoder_queue_maxsize=length + 1,
         video_backend="pyav",  # torchcodec needs system FFmpeg; asking for it logs a traceback per part
         encoder_threads=1,
     )
