@@ -29,21 +29,22 @@ servo and episode scripts, not kept):
   keeps them curling and rolls the can out (3 of 4 seeds lost it in a 3 s swaying hold); holding them at
   where the can stopped them plus ~0.15 rad kept it (4 of 4). The descent rarely reaches its grasp point
   within 1 cm (fingertips on the can), so it closes at the 30-step cap.
-- Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm,
-  the tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the
-  hand lags), a stiffer servo integrating from 8 cm out and the can pulled in to x <= 0.45 before the carry
-  fix most of that. The carry height matters most: with the can's bottom 9-12 cm above the walls, the hand
-  (the forearm pressed on the upper arm) stalled for up to ~60 steps at the start of carries from bin1's far
-  half, and 17 of the 18 cans at y < -0.18 failed (out of time or dropped); 5-7 cm above the walls, 9 of 18.
+- Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm, the
+  tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the hand
+  lags), a stiffer servo integrating from 8 cm out and the can pulled in to x <= 0.45 before the carry fix
+  most of that. The carry height matters most: with the can's bottom 9-12 cm above the walls, the hand stalled
+  for up to ~60 steps at the start of carries from bin1's far half (the forearm touching the upper arm
+  meanwhile; not shown to be the cause), and 17 of the 18 cans at y < -0.18 failed (out of time or dropped);
+  5-7 cm above the walls, 9 of 18.
 - Release: in 6 of 50 seeds the opened fingers cannot uncurl past the can, which stays hooked in them and
   rose with a straight-up retreat; backing off 12 cm horizontally against the fingers first lets the
   compartment's near wall strip it off (4 of those 6 then succeed).
 
-Measured (seeds 0-49, `benchmarks/bench_experts.py`): 33/50 succeed (21/50 before the lower carry and the
-backing-off retreat), with the ready hand 34/50 (was 25/50). Remaining failures (open hand): 7 drop the can
-during the carry (5 of them in bin1, within ~40 steps of the carry's start, the can tilted ~37 degrees in the
-hand), 5 use up their regrasps or run out of time before the lift, 3 drop it short of the compartment, 2
-keep it hooked.
+Measured (seeds 0-49, `benchmarks/bench_experts.py`): 33/50 succeed (20/50 on the same machine before the
+lower carry and the backing-off retreat), with the ready hand 34/50 (was 25/50). Remaining failures (open
+hand): 7 drop the can during the carry (5 of them in bin1, within ~40 steps of the carry's start, the can
+tilted ~37 degrees in the hand), 5 use up their regrasps or run out of time before the lift, 3 drop it short
+of the compartment, 2 keep it hooked.
 """
 
 from __future__ import annotations
