@@ -37,9 +37,11 @@ class HandGrasp:
 HAND_GRASPS = {
     # 5-seed grids at 30 Hz: x -0.105..-0.115, z +0.055..+0.065 all succeed; x <= -0.125 tips the cube
     "fdh6": HandGrasp(x=(-0.113, -0.107), z=(0.057, 0.063), fingers=(0.6, 0.75)),
-    # the Inspire's shorter fingers pinch lower and need less closure: 6-seed grids, z 0.04-0.045 and
-    # fingers 0.3-0.5 all 6/6 or 5/6, while the FDH-6 pose (z 0.06, fingers 0.7) held 1 of 12
-    "inspire": HandGrasp(x=(-0.106, -0.099), z=(0.040, 0.047), fingers=(0.3, 0.45)),
+    # the Inspire's shorter fingers pinch lower and need less closure (the FDH-6 pose, z 0.06 and fingers
+    # 0.7, held 1 of 12). Seeds 0-49, open hand, z ranges: 0.026-0.033 37/50, 0.033-0.040 47/50, 0.036-0.042
+    # 41/50, 0.040-0.047 39/50 (the failures slip on the first lift, then run out of time on the regrasp);
+    # at z 0.033-0.040, x 3 mm forward 41/50, 6 mm back 43/50, fingers 0.4-0.55 45/50
+    "inspire": HandGrasp(x=(-0.106, -0.099), z=(0.033, 0.040), fingers=(0.3, 0.45)),
 }
 
 
