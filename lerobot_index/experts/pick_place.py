@@ -28,7 +28,10 @@ servo and episode scripts, not kept):
   can's upper half, the can tilting 20-40 degrees in the hand. Driving the fingers on toward the grasp pose
   keeps them curling and rolls the can out (3 of 4 seeds lost it in a 3 s swaying hold); holding them at
   where the can stopped them plus ~0.15 rad kept it (4 of 4). The descent rarely reaches its grasp point
-  within 1 cm (fingertips on the can), so it closes at the 30-step cap.
+  within 1 cm (fingertips on the can), so it closes at the 30-step cap. How high the grip site pinches
+  (seeds 0-49, open hand / ready hand): 3.7-4.3 cm above the centre 33 / 34 of 50, 3.0-3.6 cm 36, 2.7-3.3 cm
+  43 / 42, 2.4-3.0 cm 40 / 46, 1.8-2.4 cm 34; lower, the pinch closes nearer the can's middle and fewer cans
+  tip out of the hand in the carry.
 - Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm, the
   tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the hand
   lags), a stiffer servo integrating from 8 cm out and the can pulled in to x <= 0.45 before the carry fix
@@ -40,11 +43,13 @@ servo and episode scripts, not kept):
   rose with a straight-up retreat; backing off 12 cm horizontally against the fingers first lets the
   compartment's near wall strip it off (4 of those 6 then succeed).
 
-Measured (seeds 0-49, `benchmarks/bench_experts.py`): 33/50 succeed (20/50 on the same machine before the
-lower carry and the backing-off retreat), with the ready hand 34/50 (was 25/50). Remaining failures (open
-hand): 7 drop the can during the carry (5 of them in bin1, within ~40 steps of the carry's start, the can
-tilted ~37 degrees in the hand), 5 use up their regrasps or run out of time before the lift, 3 drop it short
-of the compartment, 2 keep it hooked.
+Measured (seeds 0-49, `benchmarks/bench_experts.py`): 40/50 succeed, with the ready hand 44/50 (20 and 25
+on the same machine before the lower carry and the backing-off retreat, 33 and 34 before the pinch 2.5-3.2
+cm above the can's centre instead of 3.7-4.3). Remaining failures (open hand, traced): 5 drop the can in the
+carry (4 in bin1, 1 over bin2's other compartment after a regrasp), 2 hover in the pre-grasp to its cap
+(seeds 12 and 48: the hand starts with its open thumb between the bins' walls and does not rise; not
+understood) and then run out of time, 1 runs out of time in the carry after a regrasp, 1 knocks the can over
+and uses up its regrasps, 1 keeps it hooked in the fingers.
 """
 
 from __future__ import annotations
@@ -79,7 +84,7 @@ def rot(axis: str, degrees: float) -> np.ndarray:
 class PickPlaceParams(PinchParams):
     """PinchParams plus the carry and the place. Positions in the base frame."""
 
-    grasp_offset: tuple[float, float, float] = (-0.12, 0.0, 0.04)
+    grasp_offset: tuple[float, float, float] = (-0.12, 0.0, 0.028)
     squeeze: float = 0.15
     """Hand joints held this far (rad) past where the can stopped them, from the lift on."""
     hand_pitch_deg: float = 25.0
@@ -107,7 +112,7 @@ class PickPlaceParams(PinchParams):
         if hand != "fdh6":
             raise ValueError(f"the PickPlaceCan expert is tuned for the FDH-6 hand only, not {hand!r}")
         return cls(
-            grasp_offset=(rng.uniform(-0.123, -0.117), rng.uniform(-0.003, 0.003), rng.uniform(0.037, 0.043)),
+            grasp_offset=(rng.uniform(-0.123, -0.117), rng.uniform(-0.003, 0.003), rng.uniform(0.025, 0.032)),
             squeeze=rng.uniform(0.12, 0.18),
             pre_height=rng.uniform(0.05, 0.07),
             approach_detour=(rng.uniform(-0.015, 0.005), rng.uniform(-0.015, 0.015)),

@@ -6,11 +6,11 @@ from lerobot_index.experts.episodes import EXPERTS, make_expert_env, run_expert_
 from lerobot_index.experts.pick_place import PickPlaceCanExpert, PickPlaceParams
 from tests.experts.demo_replay import collect_and_replay
 
-SUCCEEDING_SEED = 5
-"""A seed whose scripted episode succeeds (measured with the current expert: 1, 5, 6, 7, 8, 9 and 11 of seeds
-1-11)."""
+SUCCEEDING_SEED = 2
+"""A seed whose scripted episode succeeds (measured with the current expert: seeds 0-11 but 4 and 5)."""
 HOOKED_SEEDS = (1, 14)
-"""Seeds whose can stays hooked in the opened fingers (measured on seeds 0-49: 1, 2, 14, 22, 38, 42)."""
+"""Seeds whose can stays hooked in the opened fingers when the hand rises straight up (measured on seeds 0-49:
+1, 6, 8, 14, 17, 18, 19, 38, 46; backing off first, all but 19 and 38 succeed)."""
 
 
 def test_pickplacecan_has_a_registered_expert_whose_style_varies_per_episode():
@@ -45,7 +45,7 @@ def can_env():
 @pytest.mark.slow
 def test_backing_off_before_rising_frees_a_can_left_hooked_in_the_fingers(can_env, monkeypatch):
     """Seeds 1 and 14: the opened fingers cannot uncurl past the can, and a retreat straight up carries it
-    off (measured, 6 of seeds 0-49); backing off first lets the compartment's wall strip it off."""
+    off (measured, 9 of seeds 0-49); backing off first lets the compartment's wall strip it off."""
     for seed in HOOKED_SEEDS:
         with monkeypatch.context() as patch:
             patch.setattr(pick_place, "STRIP_DISTANCE", 0.0)
