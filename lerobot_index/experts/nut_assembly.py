@@ -5,13 +5,14 @@ move (carry, wrist straightening) -> align (hole over the peg) -> lower (down th
 ring is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
 where on the ring the pinch goes.
-Measured (benchmarks/results/experts.json): 25 successes in seeds 0-49 (50 %), 24 with the ready hand. Before
+Measured (benchmarks/results/experts.json): 37 successes in seeds 0-49 (74 %), 23 with the ready hand. Before
 the hand held its joints where the ring stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on
 toward the grasp pose: 8 (the nut slid down out of the pinch 40-50 steps after the lift starts); the handle
-pinch before the ring pinch: 3. All 25 failures now run to the 400-step horizon (traced): 12 drop the nut on
-the way and are still on their last regrasp (it lies on the table 8-30 cm from the peg), 9 drop it beside the
-peg (2-6 cm off, leaning on it) and their regrasps fail, 4 bring it over the peg and run out of time
-aligning (2) or wedge it on the peg top (2). See the facts below before tuning.
+pinch before the ring pinch: 3; with the grip site 6.5-7.1 cm above the pinch point instead of 5.8-6.4:
+25 (24 with the ready hand; 5.1-5.7 cm: 35, 24). The 13 failures (traced; all but one run to the 400-step
+horizon): 6 drop the nut beside the peg (5-7 cm off, leaning on it) and their regrasps fail, 5 drop it on the
+way (it lies on the table 10-30 cm from the peg) and are on their last regrasp, 1 is still carrying it on
+its last try, 1 wedges it on the peg top. See the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
 frame `robot0_base`):
@@ -76,7 +77,7 @@ PEG_TOP_Z = 0.0
 
 @dataclass
 class NutParams(PinchParams):
-    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.068)
+    grasp_offset: tuple[float, float, float] = (-0.11, 0.0, 0.061)
     move_step: float = 0.025
     """Speed cap (m per step) of the carry's servo command (OSC realises about a quarter of it per step)."""
     ring_radius: float = 0.0425
@@ -108,7 +109,7 @@ class NutParams(PinchParams):
                 "grasp_offset": (
                     rng.uniform(-0.113, -0.107),
                     rng.uniform(-0.003, 0.003),
-                    rng.uniform(0.065, 0.071),
+                    rng.uniform(0.058, 0.064),
                 ),
                 "lift_height": rng.uniform(0.17, 0.2),
             },

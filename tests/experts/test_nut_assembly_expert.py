@@ -8,8 +8,8 @@ from lerobot_index.experts.nut_assembly import NutAssemblyExpert, NutParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 4
-"""A seed whose scripted episode puts the nut on the peg (measured: 25 of seeds 0-49 do, among them 0, 2, 4, 7
-and 9, as benchmarks/results/experts.json records)."""
+"""A seed whose scripted episode puts the nut on the peg (measured: 37 of seeds 0-49 do, among them 0, 2, 4, 5
+and 6, as benchmarks/results/experts.json records)."""
 
 
 @pytest.fixture(scope="module")
