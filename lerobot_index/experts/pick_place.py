@@ -39,9 +39,9 @@ servo and episode scripts, not kept):
   for up to ~60 steps at the start of carries from bin1's far half (the forearm touching the upper arm
   meanwhile; not shown to be the cause), and 17 of the 18 cans at y < -0.18 failed (out of time or dropped);
   5-7 cm above the walls, 9 of 18.
-- Release: in 6 of 50 seeds the opened fingers cannot uncurl past the can, which stays hooked in them and
-  rose with a straight-up retreat; backing off 12 cm horizontally against the fingers first lets the
-  compartment's near wall strip it off (4 of those 6 then succeed).
+- Release: in 9 of 50 seeds (6 with the earlier, higher pinch) the opened fingers cannot uncurl past the can,
+  which stays hooked in them and rose with a straight-up retreat; backing off 12 cm horizontally against the
+  fingers first lets the compartment's near wall strip it off (7 of those 9 then succeed; 4 of 6 before).
 
 Measured (seeds 0-49, `benchmarks/bench_experts.py`): 40/50 succeed, with the ready hand 44/50 (20 and 25
 on the same machine before the lower carry and the backing-off retreat, 33 and 34 before the pinch 2.5-3.2
