@@ -278,18 +278,43 @@ class TopPinchExpert:
             self.first_success = self.steps
 
 
+def level_rotation(object_rot: np.ndarray, max_angle: float) -> np.ndarray:
+    """The rotation (base frame) that turns a cube's most nearly vertical axis onto +z, by at most `max_angle`
+    (rad). `object_rot` is the cube's orientation in the base frame."""
+    column = int(np.argmax(np.abs(object_rot[2])))
+    up = object_rot[:, column] * np.sign(object_rot[2, column])
+    axis = np.cross(up, [0.0, 0.0, 1.0])
+    sine = float(np.linalg.norm(axis))
+    if sine < 1e-9:
+        return np.eye(3)
+    angle = min(float(np.arctan2(sine, up[2])), max_angle)
+    return Rotation.from_rotvec(axis / sine * angle).as_matrix()
+
+
 class StackExpert(TopPinchExpert):
     """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own.
 
-    Where the 24 failures of seeds 0-49 (open hand, 26/50) happen, traced: 15 had cubeA on cubeB (within
-    2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers push or tip it off)
-    or the retreat (9: the thumb, under the palm at cubeA's near face, stays in contact and drags or lifts
-    it off); 4 dropped cubeA in the carry or the lowering; 4 used up their regrasps; 1 ran out of time.
-    Tried over seeds 0-49 (open hand) and not kept: the hand pressed 2 cm lower while it opens, then a
-    retreat of (-3, 0, +4) cm first: 31/50, but with the ready hand 25/50 (from 32), a trade; added to
-    it, tracking cubeA's in-hand offset while aligning over cubeB 23-27/50, lowering to within 4 mm 29/50,
-    the thumb opening with the fingers 23-29/50; the thumb swung out sideways at the release, 7 of 23
-    seeds the base solved 8 of."""
+    The pinch holds cubeA pitched (6-37 degrees at the start of the carry, seeds 0-49), and pressed onto
+    cubeB it pitched further (about 20 degrees when the hand opened: rendered, it sat on one edge); the carry
+    turns the hand to keep the cube level (`level_held_cube`; 1-10 degrees left at the release). Seeds 0-99,
+    open hand: 55/100 with the levelling, 48/100 without (0-49: 29 vs 26, 50-99: 26 vs 22); falls from cubeB
+    in the release or the retreat 30 -> 19, drops in the carry 8 -> 10 (mostly the same seeds); the ready
+    hand, seeds 0-49: 36/50 (was 32/50).
+
+    Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
+    cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
+    push or tip it off) or the retreat (9: the thumb, pressing on cubeA's side face or its top, stays in
+    contact and drags it along); 4 dropped cubeA in the carry or the lowering; 4 used up their regrasps; 1
+    ran out of time. Tried over seeds 0-49 (open hand) and not kept: the hand pressed 2 cm lower while it
+    opens, then a retreat of (-3, 0, +4) cm first: 31/50, but with the ready hand 25/50 (from 32), a trade;
+    added to it, tracking cubeA's in-hand offset while aligning over cubeB 23-27/50, lowering to within 4 mm
+    29/50, the thumb opening with the fingers 23-29/50; the thumb swung out sideways at the release, 7 of 23
+    seeds the base solved 8 of. Later, against the same 26/50: released 2 or 7 mm higher 27/50 each; the
+    thumb relaxed 0.3 rad from where the cube stopped it 21/50; a retreat along the hand-cube contact
+    normals 24/50, up first 20 of 45 seeds, forward first 4 of 42 (both stopped early); the wrist's yaw
+    turn allowed to 35 degrees clockwise 25 of 48; the cube's quarter-turn folded to [-25, 65) degrees 28
+    of 49. Outcomes are chaotic in
+    the contacts: each variant fixes some seeds and breaks others (the levelling: 15 fixed, 8 broken)."""
 
     phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
     ends_on_timeout = True
@@ -301,6 +326,8 @@ class StackExpert(TopPinchExpert):
         "release": 40,
         "retreat": 60,
     }
+    max_level_turn = np.radians(35.0)
+    """Largest turn of the hand that levels the held cube (it pitched up to 37 degrees in the pinch)."""
 
     def goto(self, phase: str) -> None:
         super().goto(phase)
@@ -313,6 +340,15 @@ class StackExpert(TopPinchExpert):
     def release_pose(self) -> np.ndarray:
         return hand_pose(-0.8, self.p.grasp_thumb)
 
+    def level_held_cube(self) -> None:
+        """Turn the hand so the cube in it hangs level, and re-measure where the cube sits in the hand (the
+        turn moves it), so that it is set down flat and centred on cubeB."""
+        _, r = self.sim.base_pose()
+        cube_rot = r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3)
+        pos, hand_rot = self.sim.eef_pose_base()
+        self.target_rot = level_rotation(cube_rot, self.max_level_turn) @ hand_rot
+        self.in_hand = pos - self.object_base()
+
     def cube_b(self) -> np.ndarray:
         data = self.sim.env.sim.data
         return self.to_base(data.xpos[self.sim.env.sim.model.body_name2id(self.sim.env.cubeB.root_body)])
@@ -321,6 +357,8 @@ class StackExpert(TopPinchExpert):
         p, phase = self.p, self.phase
         if phase == "lift":
             return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.grasp_pose)
+        if phase == "move":
+            self.level_held_cube()
         above_b = self.cube_b() + self.in_hand
         if phase == "move":
             if self._dist < 0.015 and self.t_phase > 3:
