@@ -235,8 +235,7 @@ class NutAssemblyExpert(TopPinchExpert):
         A lifted nut hangs tilted (7-12 degrees from the ring pinch, 15-40 from the old handle pinch); lined
         up by its centre it meets the peg top off-centre and wedges, lined up by its axis it slides on."""
         centre = self.nut_centre()
-        _, r = self.sim.base_pose()
-        axis = (r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3))[:, 2]
+        axis = self.object_rotation_base()[:, 2]
         if abs(axis[2]) < 0.5:  # hanging past 60 degrees: no sensible axis point
             return centre
         return centre + (PEG_TOP_Z - centre[2]) / axis[2] * axis

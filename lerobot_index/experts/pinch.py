@@ -147,11 +147,15 @@ class TopPinchExpert:
     def object_base(self) -> np.ndarray:
         return self.to_base(self.sim.object_point())
 
+    def object_rotation_base(self) -> np.ndarray:
+        """The task object's orientation (3x3) in the base frame."""
+        _, r = self.sim.base_pose()
+        return r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3)
+
     def object_yaw(self) -> float:
         """The object's yaw about the base z axis, folded into [-45, 45) degrees (a cube looks the same every
         quarter turn): the wrist turns at most 45 degrees to put the pinch across two faces."""
-        _, r = self.sim.base_pose()
-        rot = r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3)
+        rot = self.object_rotation_base()
         yaw = np.arctan2(rot[1, 0], rot[0, 0])
         return float((yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4)
 
@@ -313,8 +317,8 @@ class StackExpert(TopPinchExpert):
     thumb relaxed 0.3 rad from where the cube stopped it 21/50; a retreat along the hand-cube contact
     normals 24/50, up first 20 of 45 seeds, forward first 4 of 42 (both stopped early); the wrist's yaw
     turn allowed to 35 degrees clockwise 25 of 48; the cube's quarter-turn folded to [-25, 65) degrees 28
-    of 49. Outcomes are chaotic in
-    the contacts: each variant fixes some seeds and breaks others (the levelling: 15 fixed, 8 broken)."""
+    of 49. Outcomes are chaotic in the contacts: each variant fixes some seeds and breaks others (the
+    levelling: 15 fixed, 8 broken)."""
 
     phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
     ends_on_timeout = True
@@ -343,10 +347,8 @@ class StackExpert(TopPinchExpert):
     def level_held_cube(self) -> None:
         """Turn the hand so the cube in it hangs level, and re-measure where the cube sits in the hand (the
         turn moves it), so that it is set down flat and centred on cubeB."""
-        _, r = self.sim.base_pose()
-        cube_rot = r.T @ self.sim.env.sim.data.xmat[self.sim.object_body_id].reshape(3, 3)
         pos, hand_rot = self.sim.eef_pose_base()
-        self.target_rot = level_rotation(cube_rot, self.max_level_turn) @ hand_rot
+        self.target_rot = level_rotation(self.object_rotation_base(), self.max_level_turn) @ hand_rot
         self.in_hand = pos - self.object_base()
 
     def cube_b(self) -> np.ndarray:
