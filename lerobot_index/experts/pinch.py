@@ -305,6 +305,13 @@ class StackExpert(TopPinchExpert):
     in the release or the retreat 30 -> 19, drops in the carry 8 -> 10 (mostly the same seeds); the ready
     hand, seeds 0-49: 36/50 (was 32/50).
 
+    Then the release: with the cube set down centred on cubeB, the thumb, its rotation at its joint limit,
+    pressed cubeA's near face forward (traced, seed 24: 50 N, and 15-25 N after the fingers had opened), slid
+    it forward and tipped it onto cubeB's far edge, and it fell off once the thumb let go in the retreat. The
+    hand now backs off 6 mm while it opens (`release_backoff`): seeds 0-99 61/100 (0-49: 31, 50-99: 30; 10
+    fixed, 4 broken), ready hand 39/50. Not kept, on 10 falling and 10 stacking seeds of 0-49: 12 mm (12/20;
+    6 mm 13/20), the thumb held where the cube stopped it (12/20), that and released 6 mm higher (10/20).
+
     Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
     cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
     push or tip it off) or the retreat (9: the thumb, pressing on cubeA's side face or its top, stays in
@@ -332,6 +339,8 @@ class StackExpert(TopPinchExpert):
     }
     max_level_turn = np.radians(35.0)
     """Largest turn of the hand that levels the held cube (it pitched up to 37 degrees in the pinch)."""
+    release_backoff = 0.006
+    """How far (m) the hand backs off while it opens at the release, relieving the thumb's push."""
 
     def goto(self, phase: str) -> None:
         super().goto(phase)
@@ -371,12 +380,17 @@ class StackExpert(TopPinchExpert):
                 self.goto("release")
             return above_b + np.array([0.0, 0.0, p.place_height]), self.grasp_pose
         if phase == "release":
+            opened = min(1.0, self.t_phase / 12)
             # open only part way: straight fingers would sweep forward and push cubeA off cubeB
-            hand = closing(self.grasp_pose, self.release_pose, self.t_phase / 12, "linear")
+            hand = closing(self.grasp_pose, self.release_pose, opened, "linear")
+            # The thumb presses cubeA's near face forward (traced: 20-50 N); once the fingers no longer hold
+            # the cube against it, it slid the cube forward and tipped it onto cubeB's far edge. Backing the
+            # hand off as the fingers open relieves it.
+            back = np.array([-self.release_backoff * opened, 0.0, p.place_height])
             # wait for the fingers to uncurl: still curled, any retreat drags cubeA along
             if self.t_phase >= 12 and self.hand_shaped(self.release_pose, tolerance=0.35):
                 self.goto("retreat")
-            return above_b + np.array([0.0, 0.0, p.place_height]), hand
+            return above_b + back, hand
         # retreat: back first, pulling the under-palm thumb off cubeA's near face, then back and up. Straight
         # up lifted cubeA's far edge with the fingertips and tipped it off (measured: 10/20 seeds vs 6/20).
         back = np.array([-0.05, 0.0, 0.015]) if self.t_phase < 15 else np.array([-0.07, 0.0, 0.12])
