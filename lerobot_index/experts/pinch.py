@@ -310,7 +310,14 @@ class StackExpert(TopPinchExpert):
     it forward and tipped it onto cubeB's far edge, and it fell off once the thumb let go in the retreat. The
     hand now backs off 6 mm while it opens (`release_backoff`): seeds 0-99 61/100 (0-49: 31, 50-99: 30; 10
     fixed, 4 broken), ready hand 39/50. Not kept, on 10 falling and 10 stacking seeds of 0-49: 12 mm (12/20;
-    6 mm 13/20), the thumb held where the cube stopped it (12/20), that and released 6 mm higher (10/20).
+    6 mm 13/20), the thumb held where the cube stopped it (12/20), that and released 6 mm higher (10/20); the
+    fingers opened over 24 or 6 steps instead of 12 (12/20, 11/20).
+
+    What most failures now share (seeds 0-49, the back-off in): the hand touches cubeB before the carry in 26
+    seeds, of which 15 fail, against 4 of the 24 others. cubeB stands within 5-10 cm of cubeA there: in front
+    of it the fingers' middle links close onto it, behind it the thumb, beside it the little finger (in the
+    grasp; 14 seeds also brushed it on the approach). Approaching from 5 cm higher (all seeds: 28/50; only
+    where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the grasp ones.
 
     Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
     cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
@@ -339,6 +346,8 @@ class StackExpert(TopPinchExpert):
     }
     max_level_turn = np.radians(35.0)
     """Largest turn of the hand that levels the held cube (it pitched up to 37 degrees in the pinch)."""
+    release_steps = 12
+    """Control steps over which the fingers open at the release."""
     release_backoff = 0.006
     """How far (m) the hand backs off while it opens at the release, relieving the thumb's push."""
 
@@ -380,7 +389,7 @@ class StackExpert(TopPinchExpert):
                 self.goto("release")
             return above_b + np.array([0.0, 0.0, p.place_height]), self.grasp_pose
         if phase == "release":
-            opened = min(1.0, self.t_phase / 12)
+            opened = min(1.0, self.t_phase / self.release_steps)
             # open only part way: straight fingers would sweep forward and push cubeA off cubeB
             hand = closing(self.grasp_pose, self.release_pose, opened, "linear")
             # The thumb presses cubeA's near face forward (traced: 20-50 N); once the fingers no longer hold
@@ -388,7 +397,7 @@ class StackExpert(TopPinchExpert):
             # hand off as the fingers open relieves it.
             back = np.array([-self.release_backoff * opened, 0.0, p.place_height])
             # wait for the fingers to uncurl: still curled, any retreat drags cubeA along
-            if self.t_phase >= 12 and self.hand_shaped(self.release_pose, tolerance=0.35):
+            if self.t_phase >= self.release_steps and self.hand_shaped(self.release_pose, tolerance=0.35):
                 self.goto("retreat")
             return above_b + back, hand
         # retreat: back first, pulling the under-palm thumb off cubeA's near face, then back and up. Straight
