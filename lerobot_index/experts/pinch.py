@@ -317,7 +317,8 @@ class StackExpert(TopPinchExpert):
     seeds, of which 15 fail, against 4 of the 24 others. cubeB stands within 5-10 cm of cubeA there: in front
     of it the fingers' middle links close onto it, behind it the thumb, beside it the little finger (in the
     grasp; 14 seeds also brushed it on the approach). Approaching from 5 cm higher (all seeds: 28/50; only
-    where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the grasp ones.
+    where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the grasp ones;
+    pinching 1 cm further back where cubeB stands in front touched it less, but stacked 62/100 against 61.
 
     Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
     cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
