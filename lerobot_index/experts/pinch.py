@@ -396,11 +396,11 @@ class StackExpert(TopPinchExpert):
             # The thumb presses cubeA's near face forward (traced: 20-50 N); once the fingers no longer hold
             # the cube against it, it slid the cube forward and tipped it onto cubeB's far edge. Backing the
             # hand off as the fingers open relieves it.
-            back = np.array([-self.release_backoff * opened, 0.0, p.place_height])
+            backed_off = np.array([-self.release_backoff * opened, 0.0, p.place_height])
             # wait for the fingers to uncurl: still curled, any retreat drags cubeA along
             if self.t_phase >= self.release_steps and self.hand_shaped(self.release_pose, tolerance=0.35):
                 self.goto("retreat")
-            return above_b + back, hand
+            return above_b + backed_off, hand
         # retreat: back first, pulling the under-palm thumb off cubeA's near face, then back and up. Straight
         # up lifted cubeA's far edge with the fingertips and tipped it off (measured: 10/20 seeds vs 6/20).
         back = np.array([-0.05, 0.0, 0.015]) if self.t_phase < 15 else np.array([-0.07, 0.0, 0.12])
