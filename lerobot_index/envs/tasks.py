@@ -67,8 +67,10 @@ TASKS: dict[str, TaskSpec] = {
     t.name: t
     for t in (
         TaskSpec("Lift", "lift the red cube", "cube", None, horizon=200, object_state_dim=13),
+        # Stack's horizon leaves time to go back for a cube dropped in the carry or fallen off cubeB (a second
+        # try takes 110-150 steps). Scripted, seeds 0-49: 300 steps 30/50 stacked, 400 35, 500 41, 600 44.
         TaskSpec(
-            "Stack", "stack the red cube on the green cube", "cubeA", None, horizon=300, object_state_dim=29
+            "Stack", "stack the red cube on the green cube", "cubeA", None, horizon=500, object_state_dim=29
         ),
         TaskSpec(
             "PickPlaceCan",

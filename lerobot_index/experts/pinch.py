@@ -3,10 +3,12 @@
 Palm down (`PALM_DOWN` tilted a few degrees, turned up to 20 degrees with the cube's yaw), fingers forward,
 thumb under the palm. Phases: pre (above the grasp point, hand pre-shaped) -> descend -> close (pre-shape ->
 grasp pose along a sampled profile) -> lift, and for Stack: move over cubeB -> lower -> release -> retreat.
-A grasp that slips on the lift is retried from above the object, up to twice. Every episode samples its
-own approach offsets, speed, tilt, pre-shape, grasp pose and closing timing (`PinchParams.sample`), so the
-demonstrations vary like a person's would, and the hand's closing timing is what γ measures.
-Origin of the recipe: `shared/notes/gr1-scripted-expert.md` (measured at 20 Hz), re-tuned at 30 Hz.
+A grasp that slips on the lift is retried from above the object, up to twice; Stack also goes back for a cube
+dropped in the carry (a regrasp) and, once, for one that fell off cubeB after the release. Every episode
+samples its own approach offsets, speed, tilt, pre-shape, grasp pose and closing timing
+(`PinchParams.sample`), so the demonstrations vary like a person's would, and the hand's closing timing is
+what γ measures. Origin of the recipe: `shared/notes/gr1-scripted-expert.md` (measured at 20 Hz), re-tuned at
+30 Hz.
 """
 
 from __future__ import annotations
@@ -252,6 +254,10 @@ class TopPinchExpert:
     def regrasp(self) -> tuple[np.ndarray, np.ndarray]:
         """Open and go around again from above the object's new place, as a person would."""
         self.retries += 1
+        return self.go_around()
+
+    def go_around(self) -> tuple[np.ndarray, np.ndarray]:
+        """Start over above the object's new place, hand pre-shaped: the first target of the "pre" phase."""
         self.goto("pre")
         self.anchor = self.object_base()
         self.align_to_object()
@@ -313,12 +319,21 @@ class StackExpert(TopPinchExpert):
     6 mm 13/20), the thumb held where the cube stopped it (12/20), that and released 6 mm higher (10/20); the
     fingers opened over 24 or 6 steps instead of 12 (12/20, 11/20).
 
-    What most failures now share (seeds 0-49, the back-off in): the hand touches cubeB before the carry in 26
-    seeds, of which 15 fail, against 4 of the 24 others. cubeB stands within 5-10 cm of cubeA there: in front
-    of it the fingers' middle links close onto it, behind it the thumb, beside it the little finger (in the
-    grasp; 14 seeds also brushed it on the approach). Approaching from 5 cm higher (all seeds: 28/50; only
-    where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the grasp ones;
-    pinching 1 cm further back where cubeB stands in front touched it less, but stacked 62/100 against 61.
+    Recovery, as a person would: a cube dropped in the carry or the lowering (`dropped`) is picked up again
+    (a regrasp, up to `max_retries` in all), and one that fell off cubeB in the release or the retreat is
+    picked up and stacked again once (`max_restacks`). With the 300-step horizon these second tries ran out of
+    time (seeds 0-49: 33/50, every failure at the horizon); Stack's horizon is now 500 steps (tasks.py).
+    Seeds 0-49, traced to 600 steps: open hand 30/50 stacked by step 300, 41 by 500, 44 by 600; ready hand
+    34, 42, 46. The 6 open-hand seeds not stacked by 600 steps had used up both regrasps. At 500 steps:
+    seeds 0-49 41/50 (was 31), 50-99 38/50 (was 30), ready hand 46/50 (was 39).
+
+    What most failures shared before the recovery (seeds 0-49, the back-off in): the hand touches cubeB before
+    the carry in 26 seeds, of which 15 fail, against 4 of the 24 others. cubeB stands within 5-10 cm of cubeA
+    there: in front of it the fingers' middle links close onto it, behind it the thumb, beside it the little
+    finger (in the grasp; 14 seeds also brushed it on the approach). Approaching from 5 cm higher (all seeds:
+    28/50; only where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the
+    grasp ones; pinching 1 cm further back where cubeB stands in front touched it less, but stacked 62/100
+    against 61.
 
     Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
     cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
@@ -351,6 +366,13 @@ class StackExpert(TopPinchExpert):
     """Control steps over which the fingers open at the release."""
     release_backoff = 0.006
     """How far (m) the hand backs off while it opens at the release, relieving the thumb's push."""
+    max_restacks = 1
+    """Times the hand goes back for a cube that fell off cubeB after the release (separate from the regrasps
+    of a cube that slipped in the lift or was dropped in the carry)."""
+
+    def __init__(self, sim: DexSim, params: PinchParams):
+        super().__init__(sim, params)
+        self.restacks = 0
 
     def goto(self, phase: str) -> None:
         super().goto(phase)
@@ -374,10 +396,18 @@ class StackExpert(TopPinchExpert):
         data = self.sim.env.sim.data
         return self.to_base(data.xpos[self.sim.env.sim.model.body_name2id(self.sim.env.cubeB.root_body)])
 
+    def dropped(self) -> bool:
+        """cubeA fell out of the hand in the carry or the lowering: its centre is below cubeB's top (it lies
+        on the table or leans on cubeB; held, or set on cubeB, it is well above)."""
+        cube_b_top = self.cube_b()[2] + self.sim.env.cubeB.size[2]
+        return self.object_base()[2] < cube_b_top - 0.005 and self.retries < self.max_retries
+
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
         if phase == "lift":
             return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.grasp_pose)
+        if phase in ("move", "lower") and self.dropped():
+            return self.regrasp()
         if phase == "move":
             self.level_held_cube()
         above_b = self.cube_b() + self.in_hand
@@ -405,5 +435,10 @@ class StackExpert(TopPinchExpert):
         # up lifted cubeA's far edge with the fingertips and tipped it off (measured: 10/20 seeds vs 6/20).
         back = np.array([-0.05, 0.0, 0.015]) if self.t_phase < 15 else np.array([-0.07, 0.0, 0.12])
         if self.t_phase >= 40:
+            if not self.sim.is_success() and self.restacks < self.max_restacks:
+                # it fell off cubeB in the release or the retreat: pick it up again from where it lies
+                self.restacks += 1
+                self.first_success = None
+                return self.go_around()
             self.done = True
         return self.retreat_from + back, self.release_pose

@@ -20,6 +20,7 @@ def stack_env():
 
 @pytest.mark.slow
 def test_backing_off_while_the_hand_opens_keeps_a_cube_the_thumb_pushed_off_on_cubeb(stack_env, monkeypatch):
+    monkeypatch.setattr(StackExpert, "max_restacks", 0)  # one try each: the release alone decides
     for seed in PUSHED_OFF_SEEDS:
         with monkeypatch.context() as patch:
             patch.setattr(StackExpert, "release_backoff", 0.0)
