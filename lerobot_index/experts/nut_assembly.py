@@ -5,14 +5,15 @@ move (carry, wrist straightening) -> align (hole over the peg) -> lower (down th
 ring is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
 where on the ring the pinch goes.
-Measured (benchmarks/results/experts.json): 37 successes in seeds 0-49 (74 %), 23 with the ready hand. Before
-the hand held its joints where the ring stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on
-toward the grasp pose: 8 (the nut slid down out of the pinch 40-50 steps after the lift starts); the handle
-pinch before the ring pinch: 3; with the grip site 6.5-7.1 cm above the pinch point instead of 5.8-6.4:
-25 (24 with the ready hand; 5.1-5.7 cm: 35, 24). The 13 failures (traced; all but one run to the 400-step
-horizon): 6 drop the nut beside the peg (5-7 cm off, leaning on it) and their regrasps fail, 5 drop it on the
-way (it lies on the table 10-30 cm from the peg) and are on their last regrasp, 1 is still carrying it on
-its last try, 1 wedges it on the peg top. See the facts below before tuning.
+Measured (benchmarks/results/experts.json): 38 successes in seeds 0-49 (76 %), 29 with the ready hand (36 and
+23 before the quick lift, `lift_step`; seeds 50-99 33 -> 35). Before the hand held its joints where the ring
+stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on toward the grasp pose: 8 (the nut slid down
+out of the pinch 40-50 steps after the lift starts); the handle pinch before the ring pinch: 3; with the grip
+site 6.5-7.1 cm above the pinch point instead of 5.8-6.4: 25 (24 with the ready hand; 5.1-5.7 cm: 35, 24). The
+13 failures before the quick lift (traced; all but one run to the 400-step horizon): 6 drop the nut beside the
+peg (5-7 cm off, leaning on it) and their regrasps fail, 5 drop it on the way (it lies on the table 10-30 cm
+from the peg) and are on their last regrasp, 1 is still carrying it on its last try, 1 wedges it on the peg
+top. See the facts below before tuning.
 
 Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
 frame `robot0_base`):
@@ -133,6 +134,10 @@ class NutAssemblyExpert(TopPinchExpert):
     """Turn toward the midline: the right shoulder roll is at its limit there, 35 degrees is about all."""
     wrist_rate = np.radians(2.0)
     """Wrist turn per step while the nut is carried."""
+    lift_step = 0.05
+    """Speed cap (m per step) of the lift. The ring slides out of the pinch within ~50 steps of hanging, so
+    the lift is quick: seeds 0-99 74/100 stacked at 0.05, 69 at the approach's 0.022-0.035, 23/50 (0-49) at
+    0.012; 0.08 36/50 against 0.05's 39 (0-49)."""
 
     phase_order = (
         *TopPinchExpert.phase_order,
@@ -205,9 +210,12 @@ class NutAssemblyExpert(TopPinchExpert):
     # ---- phases after the grasp -------------------------------------------------------------------------
     def goto(self, phase: str) -> None:
         super().goto(phase)
-        if phase == "lift":
+        if phase == "pre":  # a regrasp approaches at the approach's speed, whichever phase lost the nut
+            self.servo.max_step = self.p.max_step
+        elif phase == "lift":
             self.hold_pose = self.hold_where_stopped(self.p.squeeze)
-        if phase == "move":
+            self.servo.max_step = self.lift_step
+        elif phase == "move":
             self.wrist_yaw = self.grasp_yaw
             self.in_hand = self.measured_in_hand()
             self.servo.max_step = self.p.move_step
@@ -266,7 +274,6 @@ class NutAssemblyExpert(TopPinchExpert):
         if phase == "lift":
             return self.lift_to(g + np.array([0.0, 0.0, p.lift_height]), self.hold_pose)
         if phase in ("move", "align", "lower") and self.dropped():
-            self.servo.max_step = p.max_step
             self.set_wrist(0.0)
             return self.regrasp()
         carry = PEG_TOP_Z + p.carry_clearance

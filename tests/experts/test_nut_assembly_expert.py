@@ -8,8 +8,8 @@ from lerobot_index.experts.nut_assembly import NutAssemblyExpert, NutParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 4
-"""A seed whose scripted episode puts the nut on the peg (measured: 37 of seeds 0-49 do, among them 0, 2, 4, 5
-and 6, as benchmarks/results/experts.json records)."""
+"""A seed whose scripted episode puts the nut on the peg (measured: 38 of seeds 0-49 do, among them 0, 1, 2, 4
+and 5, as benchmarks/results/experts.json records)."""
 
 
 @pytest.fixture(scope="module")
@@ -74,3 +74,15 @@ def test_the_hold_commands_each_hand_joint_the_squeeze_past_where_it_stopped():
     finally:
         env.close()
     np.testing.assert_allclose(commanded, np.clip(stopped + 0.2, low, high), atol=1e-9)
+
+
+def test_the_lift_is_quick_and_a_regrasp_approaches_at_the_approach_speed():
+    env = make_expert_env("NutAssemblyRound")
+    env.reset(seed=0)
+    params = NutParams()
+    expert = NutAssemblyExpert(env.sim, params)
+    expert.goto("lift")
+    assert expert.servo.max_step == expert.lift_step > params.max_step
+    expert.regrasp()  # the nut slipped in the lift
+    assert expert.phase == "pre" and expert.servo.max_step == params.max_step
+    env.close()
