@@ -6,7 +6,7 @@ ring is around the peg) -> retreat. A nut that slips in the lift or falls on the
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
 where on the ring the pinch goes.
 Measured (benchmarks/results/experts.json): 38 successes in seeds 0-49 (76 %), 29 with the ready hand (36 and
-23 before the quick lift, `lift_step`; seeds 50-99 33 -> 35). Before the hand held its joints where the ring
+23 before the quick lift, seeds 50-99 33 -> 35: `lift_step`). Before the hand held its joints where the ring
 stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on toward the grasp pose: 8 (the nut slid down
 out of the pinch 40-50 steps after the lift starts); the handle pinch before the ring pinch: 3; with the grip
 site 6.5-7.1 cm above the pinch point instead of 5.8-6.4: 25 (24 with the ready hand; 5.1-5.7 cm: 35, 24). The
@@ -136,8 +136,9 @@ class NutAssemblyExpert(TopPinchExpert):
     """Wrist turn per step while the nut is carried."""
     lift_step = 0.05
     """Speed cap (m per step) of the lift. The ring slides out of the pinch within ~50 steps of hanging, so
-    the lift is quick: seeds 0-99 74/100 stacked at 0.05, 69 at the approach's 0.022-0.035, 23/50 (0-49) at
-    0.012; 0.08 36/50 against 0.05's 39 (0-49)."""
+    the lift is quick. Nut on the peg, seeds 0-49 / 50-99: 36 / 33 lifting at the approach's 0.022-0.035,
+    39 / 35 at 0.05 with the regrasps then approaching at 0.05 too (shipped, at the approach's speed: 38 / not
+    measured), 36 at 0.08, 23 at 0.012."""
 
     phase_order = (
         *TopPinchExpert.phase_order,
