@@ -4,6 +4,7 @@
 #   ./run.sh test [args]   the whole test suite, slow end-to-end tests included (pytest, in parallel)
 set -euo pipefail
 cd "$(dirname "$0")"
+ROBOSUITE_VERSION=1.5.2
 
 find_python312() {
   local candidates=()
@@ -14,7 +15,7 @@ find_python312() {
       command -v "$py"; return 0
     fi
   done
-  echo "error: Python 3.12 not found (lerobot 0.6 needs it); install it, e.g. 'pyenv install 3.12'" >&2
+  echo "error: Python 3.12 not found (LeRobot 0.7 needs it); install it, e.g. 'pyenv install 3.12'" >&2
   return 1
 }
 
@@ -27,8 +28,10 @@ setup() {
   fi
   local py
   py=$(find_python312)
-  # --frozen: install exactly uv.lock, never re-resolve. robosuite's numpy<2 pin is overridden there.
-  uv sync --frozen --extra dev --python "$py" --quiet
+  # --frozen: install exactly uv.lock, never re-resolve. robosuite goes in without its requirements, as
+  # the README tells pip users: [sim] carries them all but mink, whose numpy<2 pin clashes with LeRobot's.
+  uv sync --frozen --extra sim --extra dev --python "$py" --quiet
+  uv pip install --python .venv/bin/python --no-deps --quiet "robosuite==$ROBOSUITE_VERSION"
 }
 
 export HF_HUB_OFFLINE="${HF_HUB_OFFLINE:-1}"

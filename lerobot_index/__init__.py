@@ -2,16 +2,13 @@
 
 Imported by LeRobot's plugin discovery (through the `lerobot_policy_index` shim) in every `lerobot-*`
 command, so it only registers: the policy config `index`, the γ processor step and the `robosuite_dex`
-env type, and backports LeRobot 0.7's faster action-chunk reads of image datasets (`lerobot_compat`).
+env type; it changes nothing in LeRobot itself.
 Heavy modules (modeling, envs' simulator, converters) are imported where they are used.
 """
 
 from lerobot_index.configuration_index import IndexConfig
 from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 from lerobot_index.intent.processor import IntentProcessorStep
-from lerobot_index.lerobot_compat import install_delta_query_fix
-
-install_delta_query_fix()
 
 __version__ = "0.1.0"
 __all__ = ["IndexConfig", "IntentProcessorStep", "RobosuiteDexEnvConfig", "__version__"]

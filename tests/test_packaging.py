@@ -49,3 +49,16 @@ def test_every_package_folder_is_listed_in_pyproject():
 def test_console_script_is_declared():
     eps = importlib.metadata.distribution(DIST).entry_points
     assert any(ep.name == "lerobot-index" and ep.value == "lerobot_index.cli:main" for ep in eps)
+
+
+def test_the_rollout_recorder_does_not_import_the_evaluator():
+    """`analysis/viz.py` records what `analysis/evaluate.py` rolls out; the reverse import (even inside a
+    function) would make the two modules a circle again."""
+    import ast
+
+    import lerobot_index.analysis.viz as viz
+
+    tree = ast.parse(Path(viz.__file__).read_text())
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+    imported |= {a.name for node in ast.walk(tree) if isinstance(node, ast.Import) for a in node.names}
+    assert "lerobot_index.analysis.evaluate" not in imported
