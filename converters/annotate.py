@@ -1,14 +1,17 @@
 """Annotate an existing LeRobotDataset of a dexterous hand with γ: `index.gamma`, `index.aperture`.
 
 The source dataset is never modified: LeRobot's `dataset_tools.modify_features` writes a copy (videos are
-copied unchanged), `recompute_stats` gives the new columns their stats, and the calibration goes to the
-copy's `meta/index_intent.json`. γ is computed from the frame's own commanded hand pose,
-`action[..., hand_slice]`, exactly as the policy's γ processor computes its training targets.
+copied unchanged) and `recompute_stats` gives the new columns their stats. The calibration is stored with
+the `index.gamma` feature in the copy's `meta/info.json`, where LeRobot's dataset tools keep it. γ is
+computed from the frame's own commanded hand pose, `action[..., hand_slice]`, exactly as the policy's γ
+processor computes its training targets. `lerobot-index convert` ends with this step too, so a converted
+dataset and the same dataset annotated again hold the same columns.
 """
 
 from __future__ import annotations
 
 import logging
+import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,11 +19,16 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from lerobot_index.intent import ALL_TASKS, IntentBounds, IntentCalibration, get_hand_model
+from lerobot_index.intent import (
+    ALL_TASKS,
+    APERTURE_KEY,
+    GAMMA_KEY,
+    IntentBounds,
+    IntentCalibration,
+    get_hand_model,
+)
 from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
 
-GAMMA_KEY = "index.gamma"
-APERTURE_KEY = "index.aperture"
 HAND_UNITS = ("rad", "normalized")
 _CHUNK = 8192
 
@@ -76,12 +84,15 @@ def annotate_dataset(
     low_percentile: float = DEFAULT_LOW_PERCENTILE,
     high_percentile: float = DEFAULT_HIGH_PERCENTILE,
     progress: bool = True,
+    provenance: dict | None = None,
 ) -> AnnotationResult:
     """Write a copy of the dataset at `output_dir` with `index.gamma` / `index.aperture` and its calibration.
 
     `aperture`: "unsigned" (the paper's d_v) or "signed" (monotone past the thumb; see HandModel.aperture).
     `bounds`: one `IntentBounds` for every task, a mapping task -> bounds (`"*"` for the rest), or None to
     calibrate each task from the data (d_min, d_max = the given percentiles of its commanded apertures).
+    `provenance`: what the calibration records as its source (default: the source dataset's id and root).
+    A dataset that already has γ gets it replaced in the copy (the source keeps its own).
     """
     from lerobot.datasets.dataset_tools import modify_features, recompute_stats
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -118,7 +129,8 @@ def annotate_dataset(
     calibration = _calibrate(
         hand, embodiment or hand, hand_slice, per_task, bounds, low_percentile, high_percentile, aperture
     )
-    calibration.extra.update(source_repo_id=repo_id, source_root=str(root), hand_units=hand_units)
+    calibration.extra.update(provenance or {"source_repo_id": repo_id, "source_root": str(root)})
+    calibration.extra["hand_units"] = hand_units
 
     gamma = np.empty_like(apertures)
     for i in np.unique(task_index):
@@ -126,26 +138,38 @@ def annotate_dataset(
         gamma[mask] = calibration.bounds_for(task_names[i]).gamma(apertures[mask])
 
     existing = [k for k in (GAMMA_KEY, APERTURE_KEY) if k in src.meta.features]
+    output_repo_id = output_repo_id or f"{repo_id}_intent"
+    stripped_dir = output_dir.with_name(f".{output_dir.name}.without_gamma")
     if existing:
-        logger.info("replacing existing %s in the copy (the source keeps them)", existing)
-    new = modify_features(
-        src,
-        add_features={
-            GAMMA_KEY: (
-                gamma[:, None].astype(np.float32),
-                {"dtype": "float32", "shape": (1,), "names": ["gamma"]},
-            ),
-            APERTURE_KEY: (
-                apertures[:, None].astype(np.float32),
-                {"dtype": "float32", "shape": (1,), "names": ["aperture_m"]},
-            ),
-        },
-        remove_features=existing or None,
-        output_dir=output_dir,
-        repo_id=output_repo_id or f"{repo_id}_intent",
-    )
+        # LeRobot's modify_features refuses to add a feature the dataset has, even one it removes in the
+        # same call: remove the old columns into a scratch copy first, then add the new ones from it.
+        logger.info("replacing the existing %s in the copy (the source keeps them)", existing)
+        shutil.rmtree(stripped_dir, ignore_errors=True)
+        src = modify_features(src, remove_features=existing, output_dir=stripped_dir, repo_id=output_repo_id)
+    try:
+        new = modify_features(
+            src,
+            add_features={
+                GAMMA_KEY: (
+                    gamma[:, None].astype(np.float32),
+                    {
+                        "dtype": "float32",
+                        "shape": (1,),
+                        "names": ["gamma"],
+                        "info": calibration.feature_info(),
+                    },
+                ),
+                APERTURE_KEY: (
+                    apertures[:, None].astype(np.float32),
+                    {"dtype": "float32", "shape": (1,), "names": ["aperture_m"]},
+                ),
+            },
+            output_dir=output_dir,
+            repo_id=output_repo_id,
+        )
+    finally:
+        shutil.rmtree(stripped_dir, ignore_errors=True)
     recompute_stats(new)
-    calibration.save(output_dir)
     return AnnotationResult(output_dir, calibration, gamma, apertures)
 
 

@@ -45,7 +45,8 @@ def provenance_markdown(report: dict, calibration: dict | None = None) -> str:
         )
         lines += [
             "",
-            f"**γ calibration** (`meta/index_intent.json`): hand `{calibration['hand']}`, embodiment "
+            "**γ calibration** (`meta/info.json`, with the `index.gamma` feature): "
+            f"hand `{calibration['hand']}`, embodiment "
             f"`{calibration['embodiment']}`, {calibration['aperture']} aperture, {calibration['method']}; "
             f"bounds {bounds}.",
         ]

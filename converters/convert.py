@@ -2,10 +2,10 @@
 
     convert(["data/lift.hdf5"], ConvertOptions(repo_id="me/lift", root=Path("datasets/lift")))
 
-Order of work: (1) open and check every input, one episode at a time, and calibrate γ from the commanded
-hand poses of the episodes that passed (the bounds must exist before the first frame is written); (2)
-write each episode as a finished part (see `writer.py`), in parallel with `workers`; (3) merge the parts in
-source order into `root`, write `meta/index_intent.json`, the dataset card and
+Order of work: (1) open and check every input, one episode at a time; (2) write each episode as a finished
+part (see `writer.py`), in parallel with `workers`; (3) merge the parts in source order, add γ exactly as
+`lerobot-index annotate` does (`annotate.py`: calibrated on the episodes that were converted, and only on
+them; stored with the `index.gamma` feature), install the result in `root`, write the dataset card and
 `meta/index_conversion_report.json`, and verify the result against the sources.
 
 What can go wrong and what happens: an input that is not a readable HDF5 demo file, or an episode that fails
@@ -17,6 +17,7 @@ existing dataset at `root` is never overwritten or deleted.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -29,12 +30,11 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from lerobot_index.converters.annotate import annotate_dataset
 from lerobot_index.converters.problems import EpisodeError, Problem
 from lerobot_index.converters.sources import ROBOSUITE, SourceFile, expand_inputs, open_source
 from lerobot_index.converters.writer import (
-    APERTURE_KEY,
     ENV_STATE_KEY,
-    GAMMA_KEY,
     HAND_HISTORY_KEY,
     STATE_KEY,
     contract_features,
@@ -47,7 +47,8 @@ from lerobot_index.converters.writer import (
 from tqdm import tqdm
 
 from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS
-from lerobot_index.intent import IntentBounds, IntentCalibration, get_hand_model
+from lerobot_index.errors import UserError, require
+from lerobot_index.intent import get_hand_model
 
 STAGING_DIR = ".index_convert"
 REPORT_FILE = "meta/index_conversion_report.json"
@@ -106,6 +107,48 @@ class ConvertOptions:
     branch: str | None = None
     progress: bool = True
 
+    def __post_init__(self):
+        """Refuse wrong settings before anything is read or written."""
+        from lerobot_index.envs.tasks import ENVIRONMENT_STATE_LAYOUTS
+        from lerobot_index.intent import list_hand_models
+        from lerobot_index.intent.hand_models import APERTURE_KINDS
+
+        self.root = Path(self.root)
+        require(
+            8 <= self.image_size <= 2048,
+            f"image size {self.image_size} is not a camera size",
+            "--image-size",
+            "give 8-2048 pixels (the size the policy will be evaluated at)",
+        )
+        require(self.fps is None or self.fps > 0, f"fps {self.fps} must be positive", "--fps")
+        require(self.workers >= 1, f"{self.workers} workers: at least 1", "--workers")
+        require(
+            self.hand is None or self.hand in list_hand_models(),
+            f"unknown hand {self.hand!r}",
+            "--hand",
+            f"one of {list_hand_models()}",
+        )
+        require(self.aperture in APERTURE_KINDS, f"unknown aperture {self.aperture!r}", "--aperture")
+        require(
+            self.environment_state is None or self.environment_state in ENVIRONMENT_STATE_LAYOUTS,
+            f"unknown environment-state layout {self.environment_state!r}",
+            "--environment-state",
+            f"one of {list(ENVIRONMENT_STATE_LAYOUTS)}",
+        )
+        require(
+            self.episodes is None or (self.episodes and min(self.episodes) >= 0),
+            f"episode selection {self.episodes} selects nothing",
+            "--episodes",
+            'give 0-based positions, e.g. "0,3,5" or "0:10"',
+        )
+        lo_hi = self.hand_action_slice
+        require(
+            lo_hi is None or (lo_hi[0] >= 0 and lo_hi[1] - lo_hi[0] == 6),
+            f"hand action slice {lo_hi} must span the 6 hand inputs",
+            "--hand-action-slice",
+        )
+        require("/" in self.repo_id, f"repo id {self.repo_id!r} is not user/name", "--repo-id")
+
 
 @dataclass
 class PlannedEpisode:
@@ -133,16 +176,40 @@ _READERS: dict = {}
 
 
 def _reader(kind: str, source: SourceFile, hand: str, cameras: dict, fovy: dict, image_size: int, hand_slice):
-    from lerobot_index.converters.robomimic_source import RobomimicReader
+    """The reader of one file: robosuite recordings are replayed; robomimic files too when they keep their
+    simulator states and robosuite is installed, else they are read from their observations."""
+    from lerobot_index.converters.robomimic_source import (
+        RobomimicReader,
+        RobomimicReplay,
+        keeps_simulator_states,
+    )
     from lerobot_index.converters.robosuite_replay import RobosuiteReplayer
 
-    key = (str(source.path), kind)
+    # A reader is built for one file and one set of settings: a later conversion of the same file in this
+    # process (another call, other cameras) must not reuse it.
+    key = (
+        str(source.path),
+        kind,
+        hand,
+        tuple(cameras.items()),
+        tuple(fovy.items()),
+        image_size,
+        str(hand_slice),
+    )
     if key not in _READERS:
         if kind == ROBOSUITE:
             _READERS[key] = RobosuiteReplayer(source, hand, cameras, image_size, fovy)
+        elif keeps_simulator_states(str(source.path), source.demos) and robosuite_available():
+            _READERS[key] = RobomimicReplay(source, hand, cameras)
         else:
             _READERS[key] = RobomimicReader(source, hand, cameras, hand_slice)
     return _READERS[key]
+
+
+def robosuite_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("robosuite") is not None
 
 
 def _close_readers() -> None:
@@ -160,6 +227,8 @@ def _episode_arrays(reader, kind: str, demo: h5py.Group, environment_state: str 
         obs_state, physical = reader.kinematics(states, actions)
         env_state = reader.object_states(states, environment_state) if environment_state else None
         return obs_state, physical, env_state, reader.frames(states)
+    if hasattr(reader, "episode"):  # a robomimic file replayed from its states
+        return reader.episode(demo, environment_state)
     data = reader.read_demo(demo)
     env_state = reader.object_states(demo, data["length"], environment_state) if environment_state else None
     return data["state"], data["action"], env_state, reader.frames(demo, data["images"], data["length"])
@@ -169,8 +238,6 @@ def convert_episode(job: dict, on_frame=None) -> dict:
     """Write one planned episode as a finished part; `{"ok": True, ...}` or `{"ok": False, "problem"}`."""
     ep = PlannedEpisode(**job["episode"])
     source = SourceFile(**{**job["source"], "path": Path(job["source"]["path"])})
-    hand = get_hand_model(job["hand"])
-    bounds = IntentBounds(*job["bounds"])
     try:
         reader = _reader(
             ep.kind,
@@ -185,13 +252,10 @@ def convert_episode(job: dict, on_frame=None) -> dict:
             obs_state, action, env_state, frames = _episode_arrays(
                 reader, ep.kind, f["data"][ep.demo], job["environment_state"]
             )
-            aperture = np.asarray(hand.aperture(action[:, 6:12].astype(np.float64), job["aperture"]))
             numeric = {
                 STATE_KEY: obs_state.astype(np.float32),
                 HAND_HISTORY_KEY: hand_history(obs_state[:, 6:12]),
                 "action": action.astype(np.float32),
-                GAMMA_KEY: np.asarray(bounds.gamma(aperture), dtype=np.float32)[:, None],
-                APERTURE_KEY: aperture.astype(np.float32)[:, None],
             }
             if env_state is not None:
                 expected = job["features"][ENV_STATE_KEY]["shape"][0]
@@ -215,6 +279,10 @@ def convert_episode(job: dict, on_frame=None) -> dict:
             )
     except EpisodeError as err:
         return {"ok": False, "problem": Problem(ep.file, ep.demo, err.field, err.reason).to_dict()}
+    except Exception as err:  # anything else this episode hit must not cost the others their conversion
+        logger.debug("episode %s [%s] failed", ep.file, ep.demo, exc_info=True)
+        reason = f"could not be converted ({type(err).__name__}: {err})"
+        return {"ok": False, "problem": Problem(ep.file, ep.demo, None, reason).to_dict()}
     return {"ok": True, "index": ep.index, **summary}
 
 
@@ -239,38 +307,69 @@ class Converter:
     def plan(self) -> dict:
         paths = expand_inputs(self.inputs)
         sources: list[SourceFile] = []
+        seen: dict[str, Path] = {}
         for path in paths:
             source, problem = open_source(path)
             if problem:
                 self.problems.append(problem)
+            elif source.sha256 in seen:  # the same recording under another name: converted once
+                reason = (
+                    f"same content as {seen[source.sha256]} (sha256 {source.sha256[:16]}...): converted once"
+                )
+                self.problems.append(Problem(str(path), None, None, reason))
             else:
+                seen[source.sha256] = path
                 sources.append(source)
         planned: list[PlannedEpisode] = []
-        apertures: dict[str, list[np.ndarray]] = {}
         fps = self.opt.fps
         hand = self.opt.hand
         position = -1
         selected = set(self.opt.episodes) if self.opt.episodes is not None else None
         kept_sources = []
         env_state_names: list[str] | None = None
+        hand_moves = False
+        actions_from: dict[str, str] = {}
         for source in tqdm(sources, desc="checking inputs", unit="file", disable=not self.opt.progress):
             file_problem = self._check_file(source, fps, hand)
             if file_problem:
                 position += len(source.demos)
                 self.problems.append(file_problem)
                 continue
-            hand = hand or self._hand(source)
+            file_hand = hand or self._hand(source)
+            try:
+                reader = _reader(
+                    source.kind,
+                    source,
+                    file_hand,
+                    self.opt.cameras,
+                    self.opt.camera_fovy,
+                    self.opt.image_size,
+                    self.opt.hand_action_slice,
+                )
+            except EpisodeError as err:
+                position += len(source.demos)
+                self.problems.append(Problem(str(source.path), None, err.field, err.reason))
+                continue
+            except Exception as err:  # robosuite / MuJoCo build errors have no common base class
+                position += len(source.demos)
+                reason = f"robosuite could not build the recording's env ({type(err).__name__}: {err})"
+                self.problems.append(Problem(str(source.path), None, "env_info", reason))
+                continue
+            hand = file_hand
             fps = fps or self._fps(source)
             kept_sources.append(source)
-            reader = _reader(
-                source.kind,
-                source,
-                hand,
-                self.opt.cameras,
-                self.opt.camera_fovy,
-                self.opt.image_size,
-                self.opt.hand_action_slice,
+            actions_from[str(source.path)] = getattr(
+                reader, "actions_from", "commanded (recorded states replayed)"
             )
+            if source.kind != ROBOSUITE and "measured" in actions_from[str(source.path)]:
+                logger.warning(
+                    "%s: EEF actions are measured pose changes between observations, not the commanded "
+                    "deltas (%s)",
+                    source.path,
+                    "the file keeps no simulator states"
+                    if robosuite_available()
+                    else "robosuite is not installed",
+                )
             task = self._task(source)
             with h5py.File(source.path, "r") as f:
                 for demo in source.demos:
@@ -282,10 +381,7 @@ class Converter:
                     except EpisodeError as err:
                         self.problems.append(Problem(str(source.path), demo, err.field, err.reason))
                         continue
-                    q = action[:, 6:12].astype(np.float64)
-                    apertures.setdefault(task, []).append(
-                        np.asarray(get_hand_model(hand).aperture(q, self.opt.aperture))
-                    )
+                    hand_moves = hand_moves or bool(np.ptp(action[:, 6:12], axis=0).max() > 0)
                     planned.append(
                         PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
                     )
@@ -296,23 +392,29 @@ class Converter:
         if self.opt.environment_state and planned and env_state_names is None:
             raise SystemExit(
                 f"--environment-state {self.opt.environment_state}: no episode has an environment state "
-                "(robomimic: obs/object, and only in the 'object' layout)"
+                "(robomimic files without simulator states: obs/object, and only in the 'object' layout)"
             )
         if self.opt.workers > 1:
             _close_readers()  # workers build their own; free this process's simulators
         if not planned:
             raise SystemExit(self._summary_text([], 0) + "\nnothing to convert")
-        calibration = IntentCalibration.from_task_apertures(
-            hand,
-            self._embodiment(kept_sources[0], hand),
-            {task: np.concatenate(d) for task, d in apertures.items()},
-            hand_slice=(6, 12),
-            source="demonstrations (commanded hand targets, every frame)",
-            aperture=self.opt.aperture,
-        )
+        if not hand_moves:
+            raise SystemExit(
+                self._summary_text([], 0) + "\nerror: the commanded hand never moves in any episode "
+                "(actions, the hand's 6 targets), so γ has no range to be calibrated on; convert "
+                "demonstrations that grasp"
+            )
         image_shapes = self._image_shapes(kept_sources, planned)
         return {
-            "inputs": [{"path": str(s.path), "sha256": s.sha256, "kind": s.kind} for s in kept_sources],
+            "inputs": [
+                {
+                    "path": str(s.path),
+                    "sha256": s.sha256,
+                    "kind": s.kind,
+                    "actions": actions_from[str(s.path)],
+                }
+                for s in kept_sources
+            ],
             "sources": {str(s.path): _source_dict(s) for s in kept_sources},
             "options": _options_fingerprint(self.opt),
             "fps": int(fps),
@@ -321,7 +423,6 @@ class Converter:
             "features": contract_features(
                 get_hand_model(hand), image_shapes, self.opt.use_videos, env_state_names
             ),
-            "calibration": calibration.to_dict(),
             "episodes": [asdict(e) for e in planned],
             "problems": [p.to_dict() for p in self.problems],
         }
@@ -334,16 +435,39 @@ class Converter:
                 np.concatenate([np.zeros((len(actions), 6)), reader.hand_targets(actions)], 1),
                 None,
             )
+        if hasattr(reader, "checked_arrays"):  # a robomimic file replayed from its states
+            states, action = reader.checked_arrays(demo)
+            return states, action, None
         data = reader.read_demo(demo)
         return data["state"], data["action"], data["images"]
 
     def _check_file(self, source: SourceFile, fps: int | None, hand: str | None) -> Problem | None:
-        from lerobot_index.converters.robosuite_replay import hand_of, recording_fps
+        from lerobot_index.converters.robosuite_replay import (
+            GRIPPER_TO_HAND,
+            is_robosuite_gripper,
+            recorded_gripper,
+            recording_fps,
+        )
 
-        file_hand = self.opt.hand or hand_of(source.env_kwargs)
+        gripper = recorded_gripper(source.env_kwargs)
+        recorded_hand = GRIPPER_TO_HAND.get(gripper)
+        hands = ", ".join(f"{g} -> {h}" for g, h in GRIPPER_TO_HAND.items())
+        if self.opt.hand and is_robosuite_gripper(gripper) and recorded_hand != self.opt.hand:
+            return Problem(
+                str(source.path),
+                None,
+                "gripper_types",
+                f"the recording's right gripper is {gripper}, not the {self.opt.hand} hand: leave the file "
+                "out, or convert it with the --hand it was recorded with",
+            )
+        file_hand = self.opt.hand or recorded_hand
         if file_hand is None:
             return Problem(
-                str(source.path), None, "gripper_types", "hand not recognised; pass --hand (fdh6, inspire)"
+                str(source.path),
+                None,
+                "gripper_types",
+                f"right gripper {gripper or 'not named'} is not a hand InDex models ({hands}); pass --hand "
+                "if it is one of them",
             )
         if hand is not None and file_hand != hand:
             return Problem(str(source.path), None, "gripper_types", f"hand {file_hand}, dataset is {hand}")
@@ -406,18 +530,15 @@ class Converter:
     def _jobs(self, plan: dict) -> list[dict]:
         jobs = []
         for ep in plan["episodes"]:
-            bounds = IntentBounds.from_dict(plan["calibration"]["bounds"][ep["task"]])
             jobs.append(
                 {
                     "episode": ep,
                     "source": plan["sources"][ep["file"]],
                     "hand": plan["hand"],
-                    "bounds": (bounds.d_min, bounds.d_max),
                     "cameras": self.opt.cameras,
                     "camera_fovy": self.opt.camera_fovy,
                     "image_size": self.opt.image_size,
                     "hand_slice": self.opt.hand_action_slice,
-                    "aperture": self.opt.aperture,
                     "part_dir": str(self._part_dir(ep["index"])),
                     "repo_id": self.opt.repo_id,
                     "fps": plan["fps"],
@@ -499,13 +620,25 @@ class Converter:
             elif failed_file.exists():
                 failed.append(Problem(**json.loads(failed_file.read_text())))
         problems = [Problem(**p) for p in plan["problems"]] + failed
+        calibration = None
         if converted:
-            merged = self.staging / "merged"
+            merged, annotated = self.staging / "merged", self.staging / "annotated"
             merge_parts([self._part_dir(e["index"]) for e in converted], self.opt.repo_id, merged)
-            install_dataset(merged, self.root, self.staging / "trash")
-            IntentCalibration.from_dict(
-                {**plan["calibration"], "extra": {**plan["calibration"]["extra"], "sources": plan["inputs"]}}
-            ).save(self.root)
+            shutil.rmtree(annotated, ignore_errors=True)  # an interrupted finish: redo it
+            calibration = annotate_dataset(
+                self.opt.repo_id,
+                merged,
+                annotated,
+                output_repo_id=self.opt.repo_id,
+                hand=plan["hand"],
+                hand_units="rad",
+                aperture=self.opt.aperture,
+                embodiment=plan["robot_type"],
+                progress=self.opt.progress,
+                provenance={"sources": plan["inputs"]},
+            ).calibration.to_dict()
+            shutil.rmtree(merged)
+            install_dataset(annotated, self.root, self.staging / "trash")
             verification = verify_dataset(self.root, self.opt.repo_id, [e["length"] for e in converted])
         else:
             verification = {"ok": False, "episodes": 0, "errors": ["no episode converted"]}
@@ -533,7 +666,7 @@ class Converter:
         (self.root / "meta").mkdir(parents=True, exist_ok=True)
         (self.root / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
         if converted:
-            write_card(self.root, self.opt.repo_id, report, plan["calibration"])
+            write_card(self.root, self.opt.repo_id, report, calibration)
         if complete:
             shutil.rmtree(self.staging, ignore_errors=True)
         if complete and not problems and verification["ok"]:
@@ -592,7 +725,7 @@ class Converter:
                     f"--resume: inputs or options differ from the interrupted conversion at {self.root} "
                     f"(was {old['inputs']} {old['options']})"
                 )
-            return old  # the same calibration and episode list as before the interruption
+            return old  # the same episode list as before the interruption
         self.staging.mkdir(parents=True, exist_ok=True)
         (self.staging / "parts").mkdir(exist_ok=True)
         tmp = path.with_suffix(".tmp")
@@ -605,21 +738,53 @@ def convert(inputs: list[str | Path], options: ConvertOptions) -> ConversionResu
     """Convert `inputs` (files, directories, globs) into the dataset at `options.root`."""
     started = time.time()
     converter = Converter(inputs, options)
-    finished = converter.check_root()
-    if finished is not None:
-        print(f"{converter.root}: already converted ({len(finished['converted'])} episodes)")
-        code = EXIT_SKIPPED if finished["skipped"] else EXIT_OK
-        skipped = [Problem(**p) for p in finished["skipped"]]
-        return ConversionResult(
-            converter.root, len(finished["converted"]), finished["frames"], skipped, finished, code
-        )
-    plan = converter.load_or_write_plan(converter.plan())
-    complete = converter.write_parts(plan)
-    _close_readers()
-    result = converter.finish(plan, complete, started)
+    with root_lock(converter.root):
+        finished = converter.check_root()
+        if finished is not None:
+            print(f"{converter.root}: already converted ({len(finished['converted'])} episodes)")
+            code = EXIT_SKIPPED if finished["skipped"] else EXIT_OK
+            skipped = [Problem(**p) for p in finished["skipped"]]
+            return ConversionResult(
+                converter.root, len(finished["converted"]), finished["frames"], skipped, finished, code
+            )
+        try:
+            plan = converter.load_or_write_plan(converter.plan())
+            complete = converter.write_parts(plan)
+        finally:
+            _close_readers()
+        result = converter.finish(plan, complete, started)
     if options.push_to_hub and complete:
         push(result.root, options, result.report)
     return result
+
+
+@contextlib.contextmanager
+def root_lock(root: Path):
+    """One conversion at a time writes into `root`: an advisory lock on a file beside it. The OS releases it
+    when the process ends however it ends, so a killed or failed run never blocks the next one."""
+    import fcntl
+
+    root.parent.mkdir(parents=True, exist_ok=True)
+    path = root.parent / f".{root.name}.index_convert.lock"
+    with open(path, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            raise UserError(
+                f"another conversion is writing to {root}",
+                f"process {handle.read().strip() or '?'}, lock {path}",
+                "wait for it to finish, or convert into another --root",
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(str(os.getpid()))
+        handle.flush()
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def push(root: Path, options: ConvertOptions, report: dict) -> None:

@@ -1,8 +1,13 @@
-"""robomimic-style HDF5 episodes -> contract frames, without a simulator.
+"""robomimic-style HDF5 episodes -> contract frames.
 
 robomimic files hold what was observed: `data/demo_i/obs/<key>` (images already rendered, upright, as
-robomimic's env wrapper stores them), `actions` (robosuite's input vector), optionally `next_obs/`. Images
-are taken exactly as stored; nothing is re-rendered or resized.
+robomimic's env wrapper stores them), `actions` (robosuite's input vector), optionally `next_obs/`, and,
+when written by robomimic's own `dataset_states_to_obs.py`, the simulator `states` and `model_file` with
+the controller config in `env_args`. Images are taken exactly as stored; nothing is re-rendered or resized.
+
+With robosuite installed and the states stored, `RobomimicReplay` reads the kinematics exactly as a robosuite
+recording is read (`robosuite_replay.py`: the recorded controller, commanded EEF deltas, base-frame poses
+from the states). Otherwise `RobomimicReader` reads the observations alone:
 
 - `observation.state`: the grip site pose in the base frame, from robosuite's
   `robot0_base_to_{arm_}eef_pos` / `..._eef_quat_site` observables when present, else the world-frame
@@ -11,7 +16,9 @@ are taken exactly as stored; nothing is re-rendered or resized.
   the actuated joints picked out of `robot0_{arm_}gripper_qpos` (all of the gripper's joints, MJCF order).
 - action: observations carry no controller frame, so the EEF delta is the measured pose change between
   consecutive steps (as for absolute-controller robosuite recordings), the last step's from `next_obs`
-  when stored, else zero; the hand targets come from the recorded hand input (`hand_action_slice`).
+  when stored, else zero; the hand targets come from the recorded hand input (`hand_action_slice`). A
+  delta controller's commands are larger than the motion they cause (robosuite's OSC realises a fraction
+  of each per step), so these actions are a fallback, and the conversion report says which was used.
 """
 
 from __future__ import annotations
@@ -38,7 +45,10 @@ def _first_present(obs: h5py.Group, names: list[str]) -> str | None:
 
 
 class RobomimicReader:
-    """Reads a robomimic file's demos as contract frames; `cameras` maps role -> robomimic camera name."""
+    """Reads a robomimic file's demos as contract frames from their observations alone; `cameras` maps
+    role -> robomimic camera name."""
+
+    actions_from = "measured (pose changes between stored observations: no simulator states replayed)"
 
     def __init__(
         self,
@@ -62,15 +72,11 @@ class RobomimicReader:
             )
         return HAND_SLICE_BY_ACTION_DIM[action_dim]
 
-    def read_demo(self, demo: h5py.Group) -> dict:
-        """Everything but the images, checked; EpisodeError names the field at fault."""
+    def read_images(self, demo: h5py.Group) -> tuple[dict[str, str], dict[str, int]]:
+        """(role -> `obs` key of each camera, the per-step lengths of the images and actions), checked."""
         if "obs" not in demo or not isinstance(demo["obs"], h5py.Group):
             raise EpisodeError("obs", "group missing")
         obs = demo["obs"]
-        actions = read_numeric(demo, "actions", 2)
-        check_range(actions, -np.ones(actions.shape[1]), np.ones(actions.shape[1]))
-        pos, rot = self._eef_pose(obs)
-        hand_q = self._hand_q(obs)
         images = {}
         for role, cam in self.cameras.items():
             key = f"{cam}_image"
@@ -81,8 +87,17 @@ class RobomimicReader:
             if dset.dtype != np.uint8 or dset.ndim != 4 or dset.shape[-1] != 3:
                 raise EpisodeError(f"obs/{key}", f"{dset.dtype} {dset.shape}, expected uint8 (T, H, W, 3)")
             images[role] = key
-        lengths = {"actions": len(actions), "obs/eef": len(pos), "obs/gripper_qpos": len(hand_q)}
-        lengths |= {f"obs/{k}": len(obs[k]) for k in images.values()}
+        return images, {f"obs/{k}": len(obs[k]) for k in images.values()}
+
+    def read_demo(self, demo: h5py.Group) -> dict:
+        """Everything but the images, checked; EpisodeError names the field at fault."""
+        images, lengths = self.read_images(demo)
+        obs = demo["obs"]
+        actions = read_numeric(demo, "actions", 2)
+        check_range(actions, -np.ones(actions.shape[1]), np.ones(actions.shape[1]))
+        pos, rot = self._eef_pose(obs)
+        hand_q = self._hand_q(obs)
+        lengths |= {"actions": len(actions), "obs/eef": len(pos), "obs/gripper_qpos": len(hand_q)}
         length = check_lengths(lengths)
         next_pose = None
         if "next_obs" in demo and isinstance(demo["next_obs"], h5py.Group):
@@ -175,3 +190,49 @@ class RobomimicReader:
         dsets = {role: demo["obs"][key] for role, key in images.items()}
         for t in range(length):
             yield {role: np.ascontiguousarray(d[t]) for role, d in dsets.items()}
+
+
+def keeps_simulator_states(path: str, demos: list[str]) -> bool:
+    """Whether every demo of a robomimic file stores its MuJoCo `states` and `model_file`."""
+    with h5py.File(path, "r") as f:
+        return bool(demos) and all(
+            "states" in f["data"][d] and "model_file" in f["data"][d].attrs for d in demos
+        )
+
+
+class RobomimicReplay:
+    """A robomimic file with simulator states: kinematics, actions and environment state from replaying
+    the states in the recording's env (`RobosuiteReplayer`, no rendering), images as stored."""
+
+    actions_from = "commanded (the recorded states replayed with the recording's controller in robosuite)"
+
+    def __init__(self, source: SourceFile, hand: str, cameras: dict[str, str]):
+        """The hand input's place in `actions` comes from the recording's controller layout, so no
+        `hand_action_slice` is needed (the stored reader only supplies the images)."""
+        from lerobot_index.converters.robosuite_replay import RobosuiteReplayer
+
+        self.stored = RobomimicReader(source, hand, cameras)
+        self.replayer = RobosuiteReplayer(source, hand, cameras={}, image_size=0)
+
+    def checked_arrays(self, demo: h5py.Group) -> tuple[np.ndarray, np.ndarray]:
+        """(states, 12-D actions with the hand targets; EEF part zero until replayed), checked."""
+        states, actions = self.replayer.read_demo(demo)
+        _, lengths = self.stored.read_images(demo)
+        check_lengths({**lengths, "states": len(states)})
+        return states, np.concatenate([np.zeros((len(actions), 6)), self.replayer.hand_targets(actions)], 1)
+
+    def episode(self, demo: h5py.Group, environment_state: str | None):
+        """(observation.state, 12-D action, environment state or None, frame iterator)."""
+        states, actions = self.replayer.read_demo(demo)
+        images, lengths = self.stored.read_images(demo)
+        length = check_lengths({**lengths, "states": len(states)})
+        self.replayer.load(demo, states)
+        obs_state, physical = self.replayer.kinematics(states, actions)
+        env_state = self.replayer.object_states(states, environment_state) if environment_state else None
+        return obs_state, physical, env_state, self.stored.frames(demo, images, length)
+
+    def object_state_names(self, demo: h5py.Group, layout: str = "object") -> list[str]:
+        return self.replayer.object_state_names(demo, layout)
+
+    def close(self) -> None:
+        self.replayer.close()

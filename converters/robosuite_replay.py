@@ -32,18 +32,49 @@ from lerobot_index.envs.dex_sim import DexSim, refresh_controllers
 
 ARM = "right"
 GRIPPER_TO_HAND = {"FourierRightHand": "fdh6", "InspireRightHand": "inspire"}
+DEFAULT_GRIPPERS = {
+    robot: "FourierRightHand" for robot in ("GR1", "GR1FixedLowerBody", "GR1FloatingBody", "GR1ArmsOnly")
+}
+"""The right gripper robosuite 1.5 gives each GR-1 variant by default (`default_gripper` of its model),
+for reading robomimic files where robosuite is not installed."""
 ROBOSUITE_DEFAULT_CONTROL_FREQ = 20
 """robosuite's `control_freq` default: a recording whose env_info omits it ran at this rate."""
 
 
-def hand_of(env_kwargs: dict, arm_index: int = 0) -> str | None:
-    """Our hand model id for the right hand of the recording's `gripper_types`, or None if unknown."""
+def recorded_gripper(env_kwargs: dict, arm_index: int = 0) -> str | None:
+    """The robosuite gripper class on the recording's right arm. A recording that names none, or
+    "default" (robosuite's own `collect_human_demonstrations.py` records no `gripper_types`), has the
+    robot's default gripper: on the GR-1, the Fourier hands. None when neither tells."""
     grippers = env_kwargs.get("gripper_types", "default")
-    if isinstance(grippers, list):
+    if isinstance(grippers, list):  # one entry per robot
         grippers = grippers[0] if grippers else "default"
     if isinstance(grippers, list):  # per-arm list [right, left]
         grippers = grippers[arm_index] if grippers else "default"
-    return GRIPPER_TO_HAND.get(str(grippers))
+    if grippers not in (None, "default"):
+        return str(grippers)
+    robots = env_kwargs.get("robots")
+    robot = robots[0] if isinstance(robots, list) and robots else robots
+    try:
+        from robosuite.models.robots.robot_model import REGISTERED_ROBOTS
+    except ImportError:  # no simulator: only what the file names can tell
+        return DEFAULT_GRIPPERS.get(str(robot))
+    model = REGISTERED_ROBOTS.get(str(robot))
+    return model().default_gripper.get(ARM) if model is not None else None
+
+
+def is_robosuite_gripper(name: str | None) -> bool:
+    """Whether robosuite defines a gripper of this name (then the recording says for sure what it is)."""
+    try:
+        from robosuite.models.grippers import GRIPPER_MAPPING
+    except ImportError:
+        return name in GRIPPER_TO_HAND
+    return name is not None and name in GRIPPER_MAPPING
+
+
+def hand_of(env_kwargs: dict, arm_index: int = 0) -> str | None:
+    """Our hand model id for the recording's right gripper (see `recorded_gripper`), or None if that is
+    not a hand we model."""
+    return GRIPPER_TO_HAND.get(recorded_gripper(env_kwargs, arm_index))
 
 
 def recording_fps(env_kwargs: dict) -> int:

@@ -99,7 +99,8 @@ def open_source(path: Path) -> tuple[SourceFile | None, Problem | None]:
             elif "env_args" in data.attrs:
                 kind = ROBOMIMIC
                 args = json.loads(data.attrs["env_args"])
-                env_name, kwargs = args["env_name"], dict(args.get("env_kwargs", {}))
+                env_name = args["env_name"]
+                kwargs = {k: v for k, v in args.get("env_kwargs", {}).items() if k != "env_name"}
             else:
                 return None, Problem(
                     name, None, "data", "neither attribute 'env_info' (robosuite) nor 'env_args' (robomimic)"

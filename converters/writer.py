@@ -17,7 +17,6 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
-from lerobot_index.converters.annotate import APERTURE_KEY, GAMMA_KEY
 from lerobot_index.converters.problems import EpisodeError
 
 from lerobot_index.envs.actions import action_names, state_names
@@ -45,8 +44,9 @@ def contract_features(
     use_videos: bool = True,
     env_state_names: list[str] | None = None,
 ) -> dict:
-    """The data contract's features (design §3), names with units; cameras as videos or as PNG frames;
-    `observation.environment_state` when its value names are given."""
+    """The data contract's features (design §3) as the parts are written, names with units; cameras as
+    videos or as PNG frames; `observation.environment_state` when its value names are given. γ and the
+    aperture are added to the merged dataset (`annotate.py`)."""
     joints = [f"{j}_rad" for j in hand.joint_names]
     features = {
         f"{IMAGE_PREFIX}{role}": {
@@ -64,8 +64,6 @@ def contract_features(
             "names": [f"{j}_t{-k}" if k else f"{j}_t" for k in range(HISTORY - 1, -1, -1) for j in joints],
         },
         "action": {"dtype": "float32", "shape": (12,), "names": action_names(hand)},
-        GAMMA_KEY: {"dtype": "float32", "shape": (1,), "names": ["gamma"]},
-        APERTURE_KEY: {"dtype": "float32", "shape": (1,), "names": ["aperture_m"]},
     }
     if env_state_names:
         features[ENV_STATE_KEY] = {
@@ -105,10 +103,9 @@ def write_part(
         robot_type=robot_type,
         use_videos=any(f["dtype"] == "video" for f in features.values()),
         streaming_encoding=True,
-        # LeRobot's streaming encoder is made for live capture: with its queue full it drops the frame (under
-        # load a part lost 1 of 112 wrist frames and verification failed). A queue that holds the whole
-        # episode never drops one; memory is one episode's frames per camera at worst.
-        encoder_queue_maxsize=length + 1,
+        # LeRobot's streaming encoder is made for live capture and drops a frame when its queue is full;
+        # conversion must keep every frame, so a full queue waits for the encoder instead.
+        encoder_drop_on_full=False,
         video_backend="pyav",  # torchcodec needs system FFmpeg; asking for it logs a traceback per part
         encoder_threads=1,
     )

@@ -112,8 +112,6 @@ def test_constant_camera_stream_is_an_episode_error_and_leaves_no_part(tmp_path)
         "observation.state": np.zeros((4, 12), np.float32),
         "observation.hand_history": np.zeros((4, 18), np.float32),
         "action": np.zeros((4, 12), np.float32),
-        "index.gamma": np.zeros((4, 1), np.float32),
-        "index.aperture": np.zeros((4, 1), np.float32),
     }
     black = ({"global": np.zeros((16, 16, 3), np.uint8)} for _ in range(4))
     with pytest.raises(EpisodeError, match="constant"):

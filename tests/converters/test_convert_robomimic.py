@@ -170,3 +170,54 @@ def test_robomimic_episode_with_another_object_observation_size_is_reported(robo
         and problem.field == "obs/object"
         and "7 environment-state" in problem.reason
     )
+
+
+@pytest.fixture(scope="module")
+def robomimic_with_states(lift_demos, tmp_path_factory):
+    """The scripted Lift demos as robomimic's `dataset_states_to_obs.py` writes them: `env_args` with the
+    recording's env kwargs (controllers included), each demo's `states`, `model_file` and `actions`, and
+    rendered camera observations (stand-ins here); no pose observations at all."""
+    path = tmp_path_factory.mktemp("robomimic_states") / "lift_robomimic.hdf5"
+    rng = np.random.default_rng(1)
+    with h5py.File(lift_demos) as src, h5py.File(path, "w") as f:
+        info = json.loads(src["data"].attrs["env_info"])
+        info.pop("env_name", None)  # robomimic keeps it beside env_kwargs
+        env_args = {"env_name": src["data"].attrs["env"], "type": 1, "env_kwargs": info}
+        data = f.create_group("data")
+        data.attrs["env_args"] = json.dumps(env_args)
+        for i, name in enumerate(sorted(src["data"])):
+            demo = data.create_group(f"demo_{i}")
+            demo.attrs["model_file"] = src["data"][name].attrs["model_file"]
+            states, actions = src["data"][name]["states"][()], src["data"][name]["actions"][()]
+            demo["states"], demo["actions"] = states, actions
+            length = len(actions)
+            for cam in ("agentview", "robot0_eye_in_right_hand"):
+                demo[f"obs/{cam}_image"] = rng.integers(0, 255, (length, SIZE, SIZE, 3), dtype=np.uint8)
+    return path
+
+
+def test_robomimic_with_states_converts_to_the_commanded_actions_of_the_same_recording(
+    robomimic_with_states, converted, tmp_path
+):
+    """The same demos, robomimic's format and robosuite's, give the same kinematic columns."""
+    result = convert([robomimic_with_states], options(tmp_path / "ds", environment_state="task"))
+    assert result.exit_code == EXIT_OK and result.episodes == 2
+    assert "commanded" in result.report["inputs"][0]["actions"]
+    for episode in (0, 1):
+        for key in ("action", "observation.state", "observation.hand_history", "index.gamma"):
+            _, got = _rows(result.root, key, episode)
+            _, want = _rows(converted.root, key, episode)
+            np.testing.assert_array_equal(got, want, err_msg=f"{key}, episode {episode}")
+
+
+def test_robomimic_with_states_falls_back_to_observations_without_a_simulator_and_says_so(
+    robomimic_with_states, tmp_path, monkeypatch, caplog
+):
+    from lerobot_index.converters import convert as convert_module
+
+    monkeypatch.setattr(convert_module, "robosuite_available", lambda: False)
+    convert_module._close_readers()
+    # This file stores no pose observations, which the fallback needs: each episode is reported.
+    with pytest.raises(SystemExit, match=r"obs/robot0_eef_pos.*needs robot0_base_to_eef_pos"):
+        convert([robomimic_with_states], options(tmp_path / "ds"))
+    assert "measured pose changes" in caplog.text and "robosuite is not installed" in caplog.text

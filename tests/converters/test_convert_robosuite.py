@@ -137,7 +137,7 @@ def test_recording_from_another_machine_converts_with_its_asset_paths_rewritten(
 
 
 def test_calibration_and_card_say_how_the_dataset_was_made(converted, lift_demos):
-    calibration = json.loads((converted.root / "meta/index_intent.json").read_text())
+    calibration = IntentCalibration.load(converted.root).to_dict()
     assert calibration["hand"] == "fdh6" and calibration["aperture"] == "signed"
     assert calibration["extra"]["sources"][0]["sha256"] == converted.report["inputs"][0]["sha256"]
     card = (converted.root / "README.md").read_text()

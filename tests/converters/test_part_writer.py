@@ -7,7 +7,6 @@ import time
 import av
 import numpy as np
 from lerobot.datasets import video_utils
-from lerobot_index.converters.annotate import APERTURE_KEY, GAMMA_KEY
 from lerobot_index.converters.writer import HAND_HISTORY_KEY, STATE_KEY, contract_features, write_part
 from PIL import Image
 
@@ -17,7 +16,8 @@ FRAMES = 45
 """More than LeRobot's default encoder queue (30 frames), which drops a frame whenever it is full (measured:
 with that queue this part kept 38 of 45 frames)."""
 ENCODE_DELAY_S = 0.15
-"""Per-frame delay of the starved encoder thread: LeRobot waits 0.1 s for queue room, then drops."""
+"""Per-frame delay of the starved encoder thread (LeRobot, by default, waits 0.1 s for queue room, then
+drops the frame)."""
 
 
 def _numeric(length: int) -> dict[str, np.ndarray]:
@@ -26,8 +26,6 @@ def _numeric(length: int) -> dict[str, np.ndarray]:
         STATE_KEY: rng.normal(size=(length, 12)).astype(np.float32),
         HAND_HISTORY_KEY: rng.normal(size=(length, 18)).astype(np.float32),
         "action": rng.normal(size=(length, 12)).astype(np.float32),
-        GAMMA_KEY: rng.uniform(size=(length, 1)).astype(np.float32),
-        APERTURE_KEY: rng.uniform(size=(length, 1)).astype(np.float32),
     }
 
 
