@@ -19,7 +19,7 @@ def _parse_slice(text: str) -> tuple[int, int]:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from lerobot_index.demo import run_demo
 
-    return run_demo(Path(args.output_dir), quick=args.quick)
+    return run_demo(Path(args.output_dir), quick=args.quick, track_name=args.track)
 
 
 def _cmd_annotate(args: argparse.Namespace) -> int:
@@ -51,6 +51,8 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
 
 
 def _parse_cameras(text: str) -> dict[str, str]:
+    if text.strip().lower() == "none":  # a state-only dataset: nothing is rendered
+        return {}
     cameras = {}
     for item in text.split(","):
         role, sep, name = item.strip().partition("=")
@@ -84,7 +86,7 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         image_size=args.image_size,
         use_videos=not args.no_videos,
         cameras=_parse_cameras(args.cameras),
-        camera_fovy=_parse_camera_fovy(args.camera_fovy),
+        camera_fovy=_parse_camera_fovy(args.camera_fovy) if args.cameras.strip().lower() != "none" else {},
         environment_state=args.environment_state,
         hand=args.hand,
         task_text=args.task_text,
@@ -169,7 +171,8 @@ def _cmd_trajectories(args: argparse.Namespace) -> int:
 
 
 def _cmd_viz(args: argparse.Namespace) -> int:
-    from lerobot_index.analysis.viz import record_dataset_episode, record_policy_rollout
+    from lerobot_index.analysis.evaluate import record_policy_rollout
+    from lerobot_index.analysis.viz import record_dataset_episode
 
     out = Path(args.output)
     if args.policy_path is not None:
@@ -234,6 +237,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             device=args.device,
             workers=args.workers,
             env_overrides=_eval_env_overrides(args),
+            allow_other_hand=args.allow_other_hand,
         )
     )
     print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
@@ -271,16 +275,38 @@ def _cmd_hands(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_presets(args: argparse.Namespace) -> int:
+    from lerobot_index.policies_configs import preset_names, preset_path
+
+    if args.path:  # one preset's path alone, for `--config_path=$(lerobot-index presets --path NAME)`
+        try:
+            print(preset_path(args.path))
+        except KeyError as err:
+            print(f"error: {err.args[0]}", file=sys.stderr)
+            return 2
+        return 0
+    for name in preset_names():
+        print(f"{name:28s} {preset_path(name)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
 
     parser = argparse.ArgumentParser(prog="lerobot-index", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true")
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="the main job on the embedded default data (see README)")
     demo.add_argument("--output-dir", default="outputs/demo", help="report and intermediate results")
     demo.add_argument("--quick", action="store_true", help="minute-scale smoke version")
+    demo.add_argument(
+        "--track",
+        choices=["state", "pixels"],
+        default="state",
+        help="what the policy reads: proprioception and the cube's pose (state), or two 64² cameras too",
+    )
     demo.set_defaults(func=_cmd_demo)
 
     ann = sub.add_parser(
@@ -345,7 +371,8 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument(
         "--cameras",
         default="global=agentview,wrist=robot0_eye_in_right_hand",
-        help="role=camera pairs; robomimic reads obs/<camera>_image",
+        help="role=camera pairs; robomimic reads obs/<camera>_image; none = no cameras (a state-only "
+        "dataset, nothing rendered)",
     )
     conv.add_argument(
         "--camera-fovy",
@@ -396,6 +423,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
     ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
+    ev.add_argument(
+        "--allow-other-hand",
+        action="store_true",
+        help="evaluate an InDex policy with another hand than the one it was trained for",
+    )
     ev.add_argument(
         "--ready-hand",
         action="store_true",
@@ -501,6 +533,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)
+
+    presets = sub.add_parser(
+        "presets", help="the shipped training presets and their paths (for lerobot-train --config_path=...)"
+    )
+    presets.add_argument("--path", metavar="NAME", help="print only this preset's path")
+    presets.set_defaults(func=_cmd_presets)
     return parser
 
 
@@ -515,7 +553,32 @@ def main(argv: list[str] | None = None) -> int:
     if not args.verbose:
         # robosuite warns on every env build that GR-1 has no "legs"/"base" for the BASIC controller config
         logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:
+        if args.debug:
+            raise
+        print(f"error: {error_line(err)}", file=sys.stderr)
+        return 1
+
+
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, NotADirectoryError)
+"""Errors that say what the user gave wrong (`UserError` is a ValueError): their message is the story."""
+
+
+def error_line(err: Exception) -> str:
+    """One line for an error: a user error's own message; anything else named by its type, with where the
+    traceback is."""
+    if isinstance(err, USER_ERRORS):
+        if isinstance(err, OSError) and err.strerror and err.filename is not None:  # raised by the OS
+            fix = "; give a folder you can write to" if isinstance(err, PermissionError) else ""
+            return f"{err.strerror} ({err.filename}){fix}"
+        return str(err)
+    text = str(err).splitlines()[0] if str(err) else ""
+    return f"{type(err).__name__}: {text} (rerun with --debug for the traceback)"
 
 
 if __name__ == "__main__":

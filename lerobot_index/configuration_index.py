@@ -16,7 +16,12 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
-from lerobot.optim.schedulers import ConstantWithWarmupSchedulerConfig
+from lerobot.optim.schedulers import (
+    ConstantWithWarmupSchedulerConfig,
+    CosineDecayWithWarmupSchedulerConfig,
+    LRSchedulerConfig,
+)
+from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
 EEF_DIMS = 6
 """action[:6]: EEF translation delta (m) and axis-angle rotation delta (rad)."""
@@ -62,7 +67,8 @@ class IndexConfig(PreTrainedConfig):
     `backbone="pi05"` a MEAN_STD state becomes MIN_MAX (π0.5 bins the normalised state over [-1, 1])."""
 
     hand: str = "fdh6"
-    """Hand model of the γ targets when the dataset has no `meta/index_intent.json` (its file wins)."""
+    """Hand model the policy is trained for: its γ targets' hand (an annotated dataset's calibration must
+    name the same hand) and the hand `lerobot-index eval` checks the env against."""
 
     # --- Variant switches (the paper's ablations) ----------------------------------------------------
     head: str = "index"
@@ -176,6 +182,11 @@ class IndexConfig(PreTrainedConfig):
     """κ: the γ channel of the flow holds s_γ / κ, a unit-scale value like the normalised EEF dims."""
 
     # --- Stage 2: hand decoder -----------------------------------------------------------------------
+    stage1_in_graph: bool = True
+    """Stage 2 back-propagates through the sampled Stage-1 chunks into Stage 1 and the backbone, which
+    train at `upstream_lr` (the paper: they "remain in the graph"). False samples the chunks without a
+    gradient (the backbone still learns through z_VLA): the flow expert then stays as Stage 1 left it,
+    and a CPU update of the tiny backbone costs ~2.5x less (benchmarks/README.md)."""
     decoder_down_dims: tuple[int, ...] = (64, 128)
     """U-Net channels per level (LeRobot's DiffusionConditionalUnet1d); horizon % 2**levels == 0."""
     decoder_kernel_size: int = 3
@@ -234,7 +245,13 @@ class IndexConfig(PreTrainedConfig):
     grad_clip_norm: float = 10.0
     """Gradient clipping norm (applied by lerobot-train)."""
     scheduler_warmup_steps: int = 0
-    """Linear LR warm-up steps, then constant (the paper states no schedule)."""
+    """Linear LR warm-up steps."""
+    scheduler_decay_steps: int = 0
+    """After warm-up: 0 keeps every LR constant (the paper states no schedule); N > 0 decays each LR along a
+    cosine to `scheduler_min_lr_ratio` of itself by step N and holds it there (π0's schedule). A long run
+    on a small dataset settles lower with a decay than at a constant LR."""
+    scheduler_min_lr_ratio: float = 0.1
+    """Final LR of the cosine decay, as a fraction of each module's LR."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -280,6 +297,11 @@ class IndexConfig(PreTrainedConfig):
             )
         if self.freeze_backbone_steps < 0:
             raise ValueError(f"freeze_backbone_steps={self.freeze_backbone_steps} must be >= 0")
+        if self.scheduler_decay_steps < 0 or not 0.0 <= self.scheduler_min_lr_ratio <= 1.0:
+            raise ValueError(
+                f"scheduler_decay_steps={self.scheduler_decay_steps} must be >= 0 and scheduler_min_lr_ratio="
+                f"{self.scheduler_min_lr_ratio} in [0, 1]"
+            )
         if self.head != "index" and self.stage != "1":
             raise ValueError(f"head={self.head!r} has a single training stage; got stage={self.stage!r}")
         if self.lora_rank < 0:
@@ -328,14 +350,29 @@ class IndexConfig(PreTrainedConfig):
         # Per-module LRs come from IndexPolicy.get_optim_params; this `lr` is the default group's.
         return AdamWConfig(lr=self.lr, weight_decay=self.weight_decay, grad_clip_norm=self.grad_clip_norm)
 
-    def get_scheduler_preset(self) -> ConstantWithWarmupSchedulerConfig:
-        # A LambdaLR: it scales every param group's own LR, so the per-module ratios are kept.
-        return ConstantWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
+    def get_scheduler_preset(self) -> LRSchedulerConfig:
+        # Both are LambdaLRs: they scale every param group's own LR, so the per-module ratios are kept.
+        if not self.scheduler_decay_steps:
+            return ConstantWithWarmupSchedulerConfig(num_warmup_steps=self.scheduler_warmup_steps)
+        return CosineDecayWithWarmupSchedulerConfig(
+            num_warmup_steps=self.scheduler_warmup_steps,
+            num_decay_steps=self.scheduler_decay_steps,
+            peak_lr=1.0,
+            decay_lr=self.scheduler_min_lr_ratio,
+        )
 
     def validate_features(self) -> None:
         action = self.action_feature
         if action is None or action.shape != (EEF_DIMS + HAND_DIMS,):
             shape = None if action is None else action.shape
             raise ValueError(f"InDex needs a 12-D `action` ([a_eef(6), q_hand(6)]); got {shape}")
-        if not self.image_features:
-            raise ValueError("InDex needs at least one camera (observation.images.*) among input_features")
+        if self.backbone in VLA_BACKBONES and not self.image_features:
+            raise ValueError(
+                f"the {self.backbone} backbone needs at least one camera (observation.images.*) among "
+                "input_features; a state-only dataset trains with --policy.backbone=tiny"
+            )
+        reads = [*self.image_features, *(k for k in (OBS_STATE, OBS_ENV_STATE) if k in self.input_features)]
+        if not reads:
+            raise ValueError(
+                "InDex needs a camera, observation.state or observation.environment_state to read"
+            )

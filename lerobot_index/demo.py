@@ -1,8 +1,9 @@
 """`lerobot-index demo`: the main job on the embedded default data, as a list of resumable stages.
 
-Target pipeline: scripted demonstrations -> convert -> train Stage 1 -> train Stage 2 -> eval -> report.
-Each stage writes a `.done` marker in its folder, so a rerun skips what is finished. Stages whose
-implementation has not landed yet are reported as such, never faked.
+Scripted demonstrations -> convert -> train Stage 1 -> train Stage 2 -> eval -> report. Each stage writes
+a `.done` marker in its folder, so a rerun skips what is finished. Two tracks: `state` (the default: the
+policy reads proprioception and the cube's pose, nothing is rendered but the recorded rollouts) and
+`pixels` (two 64² cameras beside them).
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ import json
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from lerobot_index.errors import UserError
 from lerobot_index.training import last_checkpoint, lerobot_train
 
 logger = logging.getLogger(__name__)
@@ -22,13 +24,11 @@ logger = logging.getLogger(__name__)
 @dataclass
 class Stage:
     name: str
-    run: Callable[[Path, bool], dict] | None
-    """(stage_dir, quick) -> summary dict; None while the stage is not implemented yet."""
-    pending: str = ""
-    """What is missing, for a stage without an implementation."""
+    run: Callable[[Path, Track], dict]
+    """(stage_dir, track) -> summary dict."""
 
 
-def _hand_intent_stage(stage_dir: Path, quick: bool) -> dict:
+def _hand_intent_stage(stage_dir: Path, track: Track) -> dict:
     """Aperture and γ of both hand models along a closing sweep: the γ signal every later stage uses."""
     import matplotlib
 
@@ -38,7 +38,7 @@ def _hand_intent_stage(stage_dir: Path, quick: bool) -> dict:
 
     from lerobot_index.intent import IntentBounds, get_hand_model, list_hand_models
 
-    closure = np.linspace(-1.0, 1.0, 41 if quick else 201)
+    closure = np.linspace(-1.0, 1.0, 41 if track.quick else 201)
     summary: dict = {}
     fig, (ax_d, ax_g) = plt.subplots(1, 2, figsize=(10, 3.8))
     for name in list_hand_models():
@@ -74,85 +74,107 @@ def _hand_intent_stage(stage_dir: Path, quick: bool) -> dict:
     return summary
 
 
-def _collect_stage(stage_dir: Path, quick: bool) -> dict:
+def _collect_stage(stage_dir: Path, track: Track) -> dict:
     """Scripted Lift demonstrations (GR-1 + FDH-6) into a robosuite demo.hdf5; resumable if interrupted."""
     from lerobot_index.experts.collect import collect
 
-    return collect("Lift", "fdh6", episodes=scale(quick).demos, out=stage_dir / "lift_fdh6.hdf5", seed=0)
+    out = stage_dir / "lift_fdh6.hdf5"
+    return collect("Lift", "fdh6", episodes=track.demos, out=out, seed=0, workers=track.workers)
 
 
 DEMO_REPO_ID = "local/index_demo_lift"
 DEMO_IMAGE_SIZE = 64
-"""Rendered camera size of the demo dataset: the tiny backbone's input size (rendering costs the same at
-64² and 128² here; decoding and training do not)."""
+"""Rendered camera size of the pixel track: the tiny backbone's input size (rendering costs the same at
+64² and 128²; decoding and training do not)."""
 
 
 @dataclass(frozen=True)
-class Scale:
+class Track:
+    """What the demo's policy reads and how long it trains."""
+
+    name: str
+    cameras: bool
+    """Two 64² cameras beside the state (pixel track), or none anywhere (state track: nothing rendered
+    but the recorded videos)."""
     demos: int
     train_steps_stage1: int
     train_steps_stage2: int
     batch_size: int
     eval_episodes: int
-    eval_episode_length: int | None
+    eval_episode_length: int | None = None
+    train_flags: tuple[str, ...] = ()
+    """lerobot-train flags of both stages beyond the dataset, the budget and the seed."""
+    quick: bool = False
+    """The minute-scale smoke version (`quick_version`)."""
+    workers: int = 2
+    """Processes collecting, converting and evaluating."""
 
 
-QUICK = Scale(
-    demos=3, train_steps_stage1=4, train_steps_stage2=4, batch_size=4, eval_episodes=1, eval_episode_length=30
+STATE_TRAIN_FLAGS = (
+    "--policy.lr=5e-4",
+    "--policy.decoder_lr=5e-4",
+    "--policy.scheduler_warmup_steps=200",
+    # every LR follows a cosine to a tenth of itself over the stage's updates
+    "--policy.scheduler_decay_steps={steps}",
+    # DDIM-10 queries are ~7x cheaper than DDPM-100, and a decoder that predicts the clean chunk is the one
+    # to sample in few steps (an ε decoder under DDIM-10 pre-closed the hand: benchmarks/README.md)
+    "--policy.decoder_prediction_type=sample",
+    "--policy.noise_scheduler=DDIM",
+    "--policy.num_inference_steps=10",
+    # Stage 2 samples the Stage-1 chunks without a gradient: 2.5x cheaper per update on a CPU
+    "--policy.stage1_in_graph=false",
 )
-FULL = Scale(
-    demos=30,
-    train_steps_stage1=1500,
-    train_steps_stage2=1000,
-    batch_size=32,
-    eval_episodes=20,
-    eval_episode_length=None,
+PIXEL_TRAIN_FLAGS = (
+    "--policy.lr=5e-4",
+    "--policy.backbone_lr=5e-4",
+    "--policy.decoder_lr=5e-4",
+    "--policy.scheduler_warmup_steps=100",
 )
-"""Measured on the 2-core CPU (20 unseen Lift episodes): with the open-hand demos (they wait ~30 frames for
-the hand's pre-shape; 3656 frames) 1500 + 1000 updates lifted the cube 7 times in each of three runs (the
-same data and training seed; 25 min from a fresh clone) and 6 and 5 times with earlier versions of those
-demos, 2000 + 700 once, and batch 16 with 3000 + 2000 updates (the same samples seen) twice (reach 4);
-ready-hand demos (`collect --ready-hand`, no wait) lifted it once, the fingers closing ~10 steps early.
-Training seed 1 instead of 0 (same data, same budget) lifted it 0 times (reach 10, grasp 1): the spread
-over training seeds is wide. The misses cluster at cubes placed at world x > 1.5 cm (`report/placements.png`),
-where the expert succeeds. Learning rates of 5e-4 (5 of 20), ±4-pixel frame shifts (5 and 2 of 20 with
-training seeds 0 and 1), 60 demos (1 of 20), a 25° global camera (6 of 20) and 3000 + 2000 updates at batch
-32 (0 of 20) did not close that gap (README, "Where it fails"). Reading samples in the training process
-(`--num_workers=0`) trains in 9.6 instead of 16.7 min; its fresh-clone run, the same updates on batches in
-another order, lifted the cube twice (reach 4): another draw of the same wide spread.
-With the cube's pose as an input (`convert --environment-state object`, this commit's demo) the same budget
-grasped 16 of 20 and lifted 5, and with the 5x learning rates of `_train_flags` it lifted 9 (grasp 15): the
-image encoder's poor localisation was the gap; the remaining misses grasp the cube off-centre and hold it on
-the table."""
+
+STATE = Track("state", False, 100, 2000, 1000, 64, 50, train_flags=STATE_TRAIN_FLAGS)
+PIXELS = Track("pixels", True, 30, 1500, 1000, 32, 20, train_flags=PIXEL_TRAIN_FLAGS)
 
 
-def scale(quick: bool) -> Scale:
-    return QUICK if quick else FULL
+def quick_version(track: Track) -> Track:
+    """The minute-scale smoke version of a track (what the tests run)."""
+    return replace(
+        track,
+        demos=3,
+        train_steps_stage1=4,
+        train_steps_stage2=4,
+        batch_size=4,
+        eval_episodes=1,
+        eval_episode_length=30,
+        quick=True,
+        workers=1,
+    )
 
 
 def demo_dataset_root(output_dir: Path) -> Path:
     return output_dir / "convert" / "dataset"
 
 
-def _convert_stage(stage_dir: Path, quick: bool) -> dict:
+def _convert_stage(stage_dir: Path, track: Track) -> dict:
     """The collected demo.hdf5 -> LeRobotDataset v3 with γ (signed aperture: the scripted FDH-6 top pinch
-    closes with the thumb under the palm, where the paper's d_v carries no timing; see README)."""
+    closes with the thumb under the palm, where the paper's d_v carries no timing; see README) and the
+    cube's pose as `observation.environment_state`."""
     from lerobot_index.converters.convert import EXIT_OK, ConvertOptions, convert
 
     source = stage_dir.parent / "collect" / "lift_fdh6.hdf5"
+    # the state track renders nothing; the pixel track the converter's default cameras
+    no_cameras = {} if track.cameras else {"cameras": {}, "camera_fovy": {}}
     options = ConvertOptions(
         repo_id=DEMO_REPO_ID,
         root=demo_dataset_root(stage_dir.parent),
         image_size=DEMO_IMAGE_SIZE,
-        # PNG frames, not videos: decoding two AV1 streams per sample took the training's data loader
+        # PNG frames, not videos: decoding two AV1 streams per sample takes the training's data loader
         # longer than the tiny model's update on two cores
         use_videos=False,
-        # The cube's pose as a policy input: the tiny image encoder, trained from scratch on 30 demos, does
-        # not localise a 3-pixel cube well enough to reach it (README, "Where it fails")
         environment_state="object",
         aperture="signed",
-        workers=1 if quick else 2,
+        workers=track.workers,
         resume=True,  # a rerun after an interruption continues it
+        **no_cameras,
     )
     result = convert([source], options)
     if result.exit_code != EXIT_OK:
@@ -162,8 +184,7 @@ def _convert_stage(stage_dir: Path, quick: bool) -> dict:
     return {"episodes": result.episodes, "frames": result.frames, "root": str(result.root)}
 
 
-def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
-    s = scale(quick)
+def _train_flags(stage_dir: Path, track: Track, steps: int) -> list[str]:
     return [
         f"--dataset.repo_id={DEMO_REPO_ID}",
         f"--dataset.root={demo_dataset_root(stage_dir.parent)}",
@@ -171,20 +192,14 @@ def _train_flags(stage_dir: Path, quick: bool, steps: int) -> list[str]:
         "--policy.device=cpu",
         "--policy.push_to_hub=false",
         f"--steps={steps}",
-        f"--batch_size={s.batch_size}",
+        f"--batch_size={track.batch_size}",
         f"--save_freq={max(steps // 3, 1)}",
         f"--log_freq={max(steps // 30, 1)}",
         # Samples are read in the training process: a loader worker and the 2-thread update share the two
-        # cores and slow each other (0.28 + 0.05 s per Stage-1 update with 1 worker, 0.11 + 0.05 with 0 and
-        # the per-column chunk query of `lerobot_compat`; benchmarks/results/delta_query.json)
+        # cores and slow each other (benchmarks/README.md, delta_query)
         "--num_workers=0",
         "--seed=0",
-        # 1500 + 1000 updates is a short schedule: 5x the default learning rates (after 100 warm-up steps)
-        # lifted the cube 9 times in 20 against 5 (benchmarks/results/demo_variants.json)
-        "--policy.lr=5e-4",
-        "--policy.backbone_lr=5e-4",
-        "--policy.decoder_lr=5e-4",
-        "--policy.scheduler_warmup_steps=100",
+        *(flag.format(steps=steps) for flag in track.train_flags),
     ]
 
 
@@ -192,47 +207,45 @@ def checkpoint(stage_dir: Path) -> Path:
     return last_checkpoint(stage_dir / "train")
 
 
-def _train_stage1_stage(stage_dir: Path, quick: bool) -> dict:
+def _train_stage1_stage(stage_dir: Path, track: Track) -> dict:
     """Tiny InDex Stage 1 (backbone + EEF–γ flow head) with lerobot-train."""
-    steps = scale(quick).train_steps_stage1
-    lerobot_train(
-        stage_dir / "train",
-        ["--policy.type=index", "--policy.stage=1", *_train_flags(stage_dir, quick, steps)],
-    )
-    return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
-
-
-def _train_stage2_stage(stage_dir: Path, quick: bool) -> dict:
-    """Stage 2 (diffusion hand decoder on the predicted Stage-1 chunks) from the Stage-1 checkpoint."""
-    steps = scale(quick).train_steps_stage2
-    stage1 = checkpoint(stage_dir.parent / "train_stage1")
-    flags = [f"--policy.path={stage1}", "--policy.stage=2", *_train_flags(stage_dir, quick, steps)]
+    steps = track.train_steps_stage1
+    flags = ["--policy.type=index", "--policy.stage=1", *_train_flags(stage_dir, track, steps)]
     lerobot_train(stage_dir / "train", flags)
     return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
 
 
-def _eval_stage(stage_dir: Path, quick: bool) -> dict:
-    """The trained policy on robosuite Lift through LeRobot's rollout, with the funnel record and a rerun
-    recording of the first episode."""
+def _train_stage2_stage(stage_dir: Path, track: Track) -> dict:
+    """Stage 2 (diffusion hand decoder on the predicted Stage-1 chunks) from the Stage-1 checkpoint."""
+    steps = track.train_steps_stage2
+    stage1 = checkpoint(stage_dir.parent / "train_stage1")
+    flags = [f"--policy.path={stage1}", "--policy.stage=2", *_train_flags(stage_dir, track, steps)]
+    lerobot_train(stage_dir / "train", flags)
+    return {"checkpoint": str(checkpoint(stage_dir)), "steps": steps}
+
+
+def _eval_stage(stage_dir: Path, track: Track) -> dict:
+    """The trained policy on robosuite Lift through LeRobot's rollout (unseen seeds 1000 on; the demos
+    come from seeds 0 on), with the funnel record, a few videos and a rerun recording of the first
+    episode (only those episodes are rendered)."""
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
-    s = scale(quick)
     summary = evaluate_policy(
         EvalSettings(
             policy_path=checkpoint(stage_dir.parent / "train_stage2"),
             output_dir=stage_dir,
             tasks=["Lift"],
-            n_episodes=s.eval_episodes,
-            episode_length=s.eval_episode_length,
+            n_episodes=track.eval_episodes,
+            episode_length=track.eval_episode_length,
             max_videos=4,
             max_recordings=1,
-            workers=2,  # one renderer + single-threaded policy per core; records as with one worker
+            workers=track.workers,  # one env + single-threaded policy per core; records as with one worker
         )
     )
     return {"Lift": summary["per_task"]["Lift"]}
 
 
-def _report_stage(stage_dir: Path, quick: bool) -> dict:
+def _report_stage(stage_dir: Path, track: Track) -> dict:
     """Funnel table and plot, contact-aligned γ̂ traces, outcomes by object placement, a rerun recording
     of a demonstration."""
     from lerobot_index.analysis.contact_aligned import contact_aligned_report
@@ -265,16 +278,18 @@ STAGES: list[Stage] = [
 ]
 
 
-def run_demo(output_dir: Path, quick: bool = False) -> int:
+TRACKS = {"state": STATE, "pixels": PIXELS}
+
+
+def run_demo(output_dir: Path, quick: bool = False, track_name: str = "state") -> int:
+    track = TRACKS[track_name]
+    track = quick_version(track) if quick else track
     output_dir.mkdir(parents=True, exist_ok=True)
-    report: dict = {"quick": quick, "stages": {}}
+    _check_same_track(output_dir, track)
+    report: dict = {"quick": quick, "track": asdict(track), "stages": {}}
     for stage in STAGES:
         stage_dir = output_dir / stage.name
         marker = stage_dir / ".done"
-        if stage.run is None:
-            logger.warning("stage %-12s NOT AVAILABLE YET: %s", stage.name, stage.pending)
-            report["stages"][stage.name] = {"status": "not implemented yet", "missing": stage.pending}
-            continue
         if marker.is_file():
             logger.info("stage %-12s already done (%s), skipped", stage.name, stage_dir)
             report["stages"][stage.name] = {"status": "done (cached)", **json.loads(marker.read_text())}
@@ -282,27 +297,38 @@ def run_demo(output_dir: Path, quick: bool = False) -> int:
         stage_dir.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
         logger.info("stage %-12s running ...", stage.name)
-        summary = stage.run(stage_dir, quick)
+        summary = stage.run(stage_dir, track)
         result = {"seconds": round(time.perf_counter() - start, 2), "summary": summary}
         marker.write_text(json.dumps(result) + "\n")
         report["stages"][stage.name] = {"status": "done", **result}
     (output_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     _write_markdown(output_dir, report)
-    missing = [n for n, s in report["stages"].items() if s["status"] == "not implemented yet"]
     logger.info("report: %s", output_dir / "index.md")
-    if missing:
-        logger.warning(
-            "the main job is incomplete: %d of %d stages not implemented yet", len(missing), len(STAGES)
-        )
     return 0
+
+
+def _check_same_track(output_dir: Path, track: Track) -> None:
+    """A rerun continues the run in `output_dir`: refuse one with another track or size, whose finished
+    stages would be mixed with this one's."""
+    path = output_dir / "track.json"
+    wanted = json.loads(json.dumps(asdict(track)))  # as JSON gives it back: tuples become lists
+    if path.is_file():
+        recorded = json.loads(path.read_text())
+        if recorded != wanted:
+            raise UserError(
+                f"{output_dir} holds a demo run of another configuration (track {recorded['name']!r}, "
+                f"quick={recorded['quick']})",
+                "--output-dir",
+                "rerun with the same flags, or give another output directory",
+            )
+    else:
+        path.write_text(json.dumps(wanted, indent=2) + "\n")
 
 
 def _write_markdown(output_dir: Path, report: dict) -> None:
     lines = ["# lerobot-index demo report", ""]
     for name, info in report["stages"].items():
-        lines.append(
-            f"- **{name}**: {info['status']}" + (f" — {info['missing']}" if "missing" in info else "")
-        )
+        lines.append(f"- **{name}**: {info['status']}")
     artefacts = [
         ("hand_intent/aperture_gamma.png", "aperture and γ of the hand models along a closing sweep"),
         ("report/funnel.png", "reach / grasp / task funnel of the trained policy"),

@@ -3,23 +3,28 @@
 Thin by design: the model is `lerobot_index.policy.model.IndexModel`. This class adds what LeRobot's
 loops need — the action queue, per-stage param groups, and the training-step buffer that drives the
 backbone freeze (lerobot-train calls `update()` after every optimizer step without a step number; the
-buffer is saved in `model.safetensors`, and a load hook re-applies the freeze, so `--resume` restores the
-schedule). Starting a different stage from a checkpoint (Stage 2 from Stage 1) restarts the count.
+buffer is saved in `model.safetensors`, so `--resume` continues the schedule). Starting a different stage
+from a checkpoint (Stage 2 from Stage 1) restarts the count.
+
+The freeze stops gradients in the forward pass instead of switching `requires_grad` off: LeRobot's DDP /
+FSDP wrapper and its weight EMA take the trainable parameters once, when training starts, so a backbone
+that thawed later would be neither synchronised across processes nor averaged.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from collections import deque
 from pathlib import Path
 
 import torch
-from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pretrained import PreTrainedPolicy
 from safetensors.torch import load_file
 from torch import Tensor
 
 from lerobot_index.configuration_index import IndexConfig
+from lerobot_index.errors import UserError
 from lerobot_index.policy.model import IndexModel
 
 logger = logging.getLogger(__name__)
@@ -41,7 +46,7 @@ class IndexPolicy(PreTrainedPolicy):
         # stage (Stage 2 started from Stage 1) restarts the count.
         self.register_buffer("train_step", torch.zeros((), dtype=torch.long))
         self.register_buffer("train_stage", torch.tensor(STAGE_CODES[config.stage], dtype=torch.long))
-        self.register_load_state_dict_post_hook(lambda module, incompatible: module._after_load())
+        self.register_load_state_dict_post_hook(lambda module, incompatible: module._restart_other_stage())
         # (B, horizon) γ̂ of the latest chunk (after gamma_shift), a new tensor per query: the analyses
         # (lerobot_index.analysis.evaluate) record it whenever the object changes.
         self.last_gamma_chunk: Tensor | None = None
@@ -49,22 +54,14 @@ class IndexPolicy(PreTrainedPolicy):
         # `gamma_shift` delay longer than what the current chunk holds reads from.
         self._gamma_history: Tensor | None = None
         self._raw_gamma: Tensor | None = None
-        self._queue: deque[Tensor] = deque(maxlen=config.n_action_steps)
+        self._action_queue: deque[Tensor] = deque(maxlen=config.n_action_steps)
         if config.stage1_checkpoint and config.stage == "2" and not config.pretrained_path:
             self._load_stage1(Path(config.stage1_checkpoint))
         elif config.stage == "2" and not config.pretrained_path:
             logger.warning("InDex stage 2 without a Stage-1 checkpoint: the Stage-1 modules start untrained")
-        self._apply_freeze()
-
-    @classmethod
-    def from_pretrained(cls, pretrained_name_or_path, *, config=None, **kwargs):
-        # Mark the config as loaded from a checkpoint, so __init__ never re-reads `stage1_checkpoint`
-        # (plain `from_pretrained(path)` would otherwise leave pretrained_path empty).
-        if config is None:
-            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **kwargs)
-        if config.pretrained_path is None:
-            config.pretrained_path = Path(pretrained_name_or_path)
-        return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+        if not config.use_peft:  # PEFT owns requires_grad; own LoRA adapters froze the VLM with the rest
+            for p in self.model.encoder_parameters():
+                p.requires_grad_(True)
 
     def _load_stage1(self, path: Path) -> None:
         """The checkpoint's weights, except tensors whose shape this variant changes: the Stage-1 run's
@@ -86,34 +83,47 @@ class IndexPolicy(PreTrainedPolicy):
         )
 
     # --- the step buffer and the freeze -------------------------------------------------------------
-    def _after_load(self) -> None:
+    def _restart_other_stage(self) -> None:
         stage = STAGE_CODES[self.config.stage]
         if int(self.train_stage) != stage:  # a checkpoint of another stage starts this one afresh
             self.train_step.zero_()
             self.train_stage.fill_(stage)
-        self._apply_freeze()
 
     @property
     def backbone_frozen(self) -> bool:
         c = self.config
         return c.stage == "1" and int(self.train_step) < c.freeze_backbone_steps and not c.use_peft
 
-    def _apply_freeze(self) -> None:
-        if self.config.use_peft:  # PEFT owns requires_grad
+    @contextlib.contextmanager
+    def _frozen_encoder(self):
+        """While the backbone is frozen, the forward pass records no gradient path to the encoder's
+        weights (they get no `.grad`, so AdamW leaves them untouched); `requires_grad` is back on as soon
+        as the pass is recorded."""
+        if not (self.backbone_frozen and torch.is_grad_enabled()):
+            yield
             return
-        trainable = not self.backbone_frozen
-        for p in self.model.encoder_parameters():
-            p.requires_grad_(trainable)
+        encoder = [p for p in self.model.encoder_parameters() if p.requires_grad]
+        for p in encoder:
+            p.requires_grad_(False)
+        try:
+            yield
+        finally:
+            for p in encoder:
+                p.requires_grad_(True)
+
+    def trained_parameters(self) -> list[torch.nn.Parameter]:
+        """The parameters the next update trains: those with `requires_grad`, less a frozen encoder."""
+        frozen = {id(p) for p in self.model.encoder_parameters()} if self.backbone_frozen else set()
+        return [p for p in self.parameters() if p.requires_grad and id(p) not in frozen]
 
     def update(self) -> None:
         """Called by lerobot-train after each optimizer step."""
         self.train_step += 1
-        self._apply_freeze()
 
     def get_optim_params(self) -> list[dict]:
         """Param groups with their stage's LRs, the stage's main group first (lerobot-train logs the LR of
-        group 0). Not filtered on requires_grad: a frozen backbone must still be in the optimizer when it
-        thaws (AdamW skips parameters without gradients)."""
+        group 0). A frozen backbone is in the optimizer from the start (AdamW skips parameters without
+        gradients) and trains once it thaws."""
         c = self.config
         if c.stage == "1":
             lrs = {"stage1_head": c.lr, "backbone": c.backbone_lr, "hand_decoder": c.decoder_lr}
@@ -156,29 +166,43 @@ class IndexPolicy(PreTrainedPolicy):
 
     # --- LeRobot's policy API -------------------------------------------------------------------------
     def reset(self) -> None:
-        self._queue.clear()
+        self._action_queue.clear()
         self.last_gamma_chunk = None
         self._gamma_history = None
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        loss, logs = self.model.compute_loss(batch)
+        with self._frozen_encoder():
+            loss, logs = self.model.compute_loss(batch)
         logs["train_step"] = float(self.train_step)
         logs["backbone_frozen"] = float(self.backbone_frozen)
         return loss, logs
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        self._check_cameras(batch)
         actions, gamma, self._raw_gamma = self.model.predict_chunk(batch, self._gamma_history)
         self.last_gamma_chunk = gamma
         return actions
 
+    def _check_cameras(self, batch: dict[str, Tensor]) -> None:
+        """An env rendering another image size than the policy was trained on (`lerobot-eval
+        --env.image_size`) is refused: the backbone would otherwise resize and run on frames it never saw."""
+        for key in self.config.image_features:
+            if key in batch and tuple(batch[key].shape[-3:]) != tuple(self.config.input_features[key].shape):
+                raise UserError(
+                    f"{key} is {tuple(batch[key].shape[-3:])}; the policy was trained on "
+                    f"{tuple(self.config.input_features[key].shape)}",
+                    "the env's cameras",
+                    f"evaluate with --env.image_size={self.config.input_features[key].shape[-1]}",
+                )
+
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        if not self._queue:
+        if not self._action_queue:
             n = self.config.n_action_steps
             chunk = self.predict_action_chunk(batch)[:, :n]
-            self._queue.extend(chunk.transpose(0, 1))
+            self._action_queue.extend(chunk.transpose(0, 1))
             if self._raw_gamma is not None:  # what the executed steps' γ̂ was, before any shift
                 past = [] if self._gamma_history is None else [self._gamma_history]
                 self._gamma_history = torch.cat([*past, self._raw_gamma[:, :n]], dim=-1)[:, -GAMMA_HISTORY:]
-        return self._queue.popleft()
+        return self._action_queue.popleft()

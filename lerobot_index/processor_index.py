@@ -7,23 +7,25 @@ with an `action` (training), so inference passes straight through. Built from
 `make_default_policy_processor_steps`, the pipelines hold the steps lerobot-train / lerobot-eval override
 by name (device_processor, normalizer_processor, unnormalizer_processor, rename_observations_processor).
 
-Where the γ calibration comes from, in order: the dataset's `meta/index_intent.json` (written by the
-converter or `lerobot-index annotate`); else the hand's own references — open pre-shape (γ = 0) and the
-half-closure pose where thumb and fingertips meet (γ = 1), with a warning. The bounds are saved in the
-step's state, so a checkpoint carries the calibration it trained with.
+Where the γ calibration comes from: the dataset's, stored with its `index.gamma` column (written by the
+converter or `lerobot-index annotate`; a γ column without one is an error). A dataset without γ (a hand
+dataset never annotated) gets the hand's own references — open pre-shape (γ = 0) and the half-closure pose
+where thumb and fingertips meet (γ = 1) — with a warning. The bounds are saved in the step's state, so a
+checkpoint carries the calibration it trained with.
 """
 
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
-from lerobot_index.intent import ALL_TASKS, INTENT_META_FILE, IntentBounds, IntentCalibration, get_hand_model
+from lerobot_index.errors import require
+from lerobot_index.intent import ALL_TASKS, GAMMA_KEY, IntentBounds, IntentCalibration, get_hand_model
 from lerobot_index.intent.processor import IntentProcessorStep
+from lerobot_index.lerobot_api import runtime_dataset_meta
 from lerobot_index.policy.backbones.base import backbone_class
 
 logger = logging.getLogger(__name__)
@@ -41,14 +43,25 @@ def reference_calibration(hand: str) -> IntentCalibration:
 
 
 def intent_calibration(config, dataset_meta: Any | None) -> IntentCalibration:
-    root = getattr(dataset_meta, "root", None)
-    if root is not None and (Path(root) / INTENT_META_FILE).is_file():
-        return IntentCalibration.load(root)
+    """The training dataset's γ calibration; the hand's references (with a warning) for a dataset without
+    an `index.gamma` column, or when no dataset is given."""
+    if dataset_meta is not None:
+        where = str(getattr(dataset_meta, "root", None) or getattr(dataset_meta, "repo_id", "the dataset"))
+        calibration = IntentCalibration.from_features(dataset_meta.features, where)
+        if calibration is not None:
+            require(
+                calibration.hand == config.hand,
+                f"the dataset's γ is calibrated for the {calibration.hand} hand, the policy is configured "
+                f"for the {config.hand} hand",
+                f"{where}, --policy.hand",
+                f"train with --policy.hand={calibration.hand}",
+            )
+            return calibration
     logger.warning(
-        "no %s in the dataset (%s): γ targets use the %s hand's reference bounds; run "
+        "the dataset (%s) has no '%s' column: γ targets use the %s hand's reference bounds; run "
         "`lerobot-index annotate` for task-calibrated bounds",
-        INTENT_META_FILE,
-        root,
+        getattr(dataset_meta, "root", None),
+        GAMMA_KEY,
         config.hand,
     )
     return reference_calibration(config.hand)
@@ -57,7 +70,7 @@ def intent_calibration(config, dataset_meta: Any | None) -> IntentCalibration:
 def make_index_pre_post_processors(config, dataset_stats=None, dataset_meta=None):
     """(preprocessor, postprocessor) for `IndexConfig`; LeRobot passes `dataset_meta` when it has one."""
     # lerobot-train passes dataset_meta only to reward models; make_policy leaves it on the config.
-    dataset_meta = dataset_meta or getattr(config, "_runtime_dataset_meta", None)
+    dataset_meta = dataset_meta or runtime_dataset_meta(config)
     s = make_default_policy_processor_steps(config, dataset_stats)
     steps = [s.rename_observations, s.add_batch_dim, s.to_device]
     if config.predicts_gamma:

@@ -131,35 +131,31 @@ def make_act_checkpoint(directory: Path, image_size: int = 64) -> Path:
     return directory
 
 
+def _rrd_chunks(path: Path) -> list:
+    from rerun.chunk import RrdReader
+
+    return RrdReader(path).stream().to_chunks()
+
+
 def rrd_columns(path: Path, entity: str, column: str) -> dict[int, list]:
     """{frame: values} of one component column (e.g. "Scalars:scalars") of `entity` in a `.rrd` file."""
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # rerun's reader API is moving
-        import rerun.recording
-
-        recording = rerun.recording.load_recording(path)
     out: dict[int, list] = {}
-    for chunk in recording.chunks():
+    for chunk in _rrd_chunks(path):
         if chunk.entity_path != entity:
             continue
         batch = chunk.to_record_batch()
+        if column not in batch.schema.names:
+            continue
         frames = batch.column("frame").to_pylist() if "frame" in batch.schema.names else [-1] * batch.num_rows
         for frame, value in zip(frames, batch.column(column).to_pylist(), strict=True):
-            out.setdefault(frame, []).extend(value)
+            if value is not None:
+                out.setdefault(frame, []).extend(value)
     return dict(sorted(out.items()))
 
 
 def rrd_entities(path: Path) -> set[str]:
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        import rerun.recording
-
-        recording = rerun.recording.load_recording(path)
-    return {c.entity_path for c in recording.schema().component_columns()} - {"/__properties"}
+    """Entities of a `.rrd` file that hold component data (rerun's own properties left out)."""
+    return {c.entity_path for c in _rrd_chunks(path) if not c.is_empty} - {"/__properties"}
 
 
 def synthetic_rollout(n: int = 6, image_size: int = 8, **funnel) -> dict:

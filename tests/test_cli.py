@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import pytest
 
@@ -82,8 +83,26 @@ def test_demo_policy_is_trained_on_the_cube_pose_from_its_dataset(demo_dir):
     assert config["use_environment_state"] and "observation.environment_state" in config["input_features"]
 
 
+def test_the_default_demo_is_the_state_track_end_to_end(demo_dir):
+    """Nothing but the recorded rollouts is rendered: the dataset has no camera, the policy reads none, and
+    the trained checkpoint carries the state track's decoder recipe."""
+    info = json.loads((demo_dir / "convert" / "dataset" / "meta" / "info.json").read_text())
+    assert not [key for key, f in info["features"].items() if f["dtype"] in ("image", "video")]
+    stage2 = demo_dir / "train_stage2" / "train" / "checkpoints" / "last" / "pretrained_model"
+    config = json.loads((stage2 / "config.json").read_text())
+    assert not [key for key in config["input_features"] if key.startswith("observation.images")]
+    assert config["decoder_prediction_type"] == "sample" and config["noise_scheduler"] == "DDIM"
+
+
+def test_a_demo_rerun_with_another_track_is_refused_before_any_work(demo_dir, capsys):
+    before = {p: p.stat().st_mtime for p in demo_dir.rglob(".done")}
+    assert main(["demo", "--quick", "--track", "pixels", "--output-dir", str(demo_dir)]) == 1
+    assert "another configuration" in capsys.readouterr().err
+    assert {p: p.stat().st_mtime for p in demo_dir.rglob(".done")} == before
+
+
 def test_demo_rerun_skips_finished_stages(demo_dir):
-    main(["demo", "--quick", "--output-dir", str(demo_dir)])
+    assert main(["demo", "--quick", "--output-dir", str(demo_dir)]) == 0
     report = json.loads((demo_dir / "report.json").read_text())
     assert {s["status"] for s in report["stages"].values()} == {"done (cached)"}
 
@@ -110,7 +129,9 @@ def test_annotate_cli_writes_an_annotated_copy(tmp_path):
         ]
     )
     assert code == 0
-    assert (tmp_path / "out" / "meta" / "index_intent.json").is_file()
+    from lerobot_index.intent import IntentCalibration
+
+    assert IntentCalibration.load(tmp_path / "out").hand == "fdh6"
 
 
 def test_convert_names_a_camera_fovy_that_is_not_role_equals_degrees(tmp_path, capsys):
@@ -127,3 +148,20 @@ def test_convert_names_a_camera_fovy_that_is_not_role_equals_degrees(tmp_path, c
                 "global=wide",
             ]
         )
+
+
+def test_presets_lists_each_shipped_preset_with_a_path_lerobot_train_can_parse(capsys):
+    from lerobot.configs.train import TrainPipelineConfig
+    from lerobot_index.policies_configs import preset_names
+
+    assert main(["presets"]) == 0
+    listed = dict(line.split() for line in capsys.readouterr().out.splitlines())
+    assert sorted(listed) == preset_names() and "index_full_stage1" in listed
+    assert main(["presets", "--path", "index_full_stage1"]) == 0
+    path = capsys.readouterr().out.strip()
+    assert path == listed["index_full_stage1"]
+    config = json.loads(Path(path).read_text())
+    assert config["policy"]["type"] == "index"
+    assert TrainPipelineConfig.__dataclass_fields__.keys() >= config.keys()
+    assert main(["presets", "--path", "no_such_preset"]) == 2
+    assert "index_full_stage1" in capsys.readouterr().err

@@ -41,12 +41,13 @@ from functools import partial
 from pathlib import Path
 
 from lerobot_index.envs.tasks import check_environment_state
+from lerobot_index.policies_configs import preset_path
 from lerobot_index.training import last_checkpoint, lerobot_train, run_tool
 
 logger = logging.getLogger(__name__)
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
-PRESETS = PACKAGE_ROOT / "policies_configs"
+"""The clone's top folder when run from one (git provenance); site-packages otherwise."""
 REPO_ID = "local/index_compare"
 
 
@@ -157,8 +158,11 @@ class CompareConfig:
             if run.stage1_from is not None and run.stage2 is None:
                 raise ValueError(f"run {name!r}: stage1_from needs a stage2 preset")
             for preset in (run.stage1, run.stage2):
-                if preset is not None and not preset_path(preset).is_file():
-                    raise ValueError(f"run {name!r}: no preset {preset_path(preset)}")
+                if preset is not None:
+                    try:
+                        preset_path(preset)
+                    except KeyError as missing:
+                        raise ValueError(f"run {name!r}: {missing.args[0]}") from None
             if run.stage1 is not None and run.stage2 is not None:
                 seen_stage1.add(name)
         if self.sweep_run is not None and self.sweep_run not in self.runs:
@@ -195,14 +199,10 @@ def resolve_config_path(path: str | Path) -> Path:
     path = Path(path)
     if path.is_file():
         return path
-    named = PRESETS / (path.name if path.suffix == ".json" else f"{path.name}.json")
-    if named.is_file():
-        return named
-    raise FileNotFoundError(f"no compare configuration {path} (nor {named})")
-
-
-def preset_path(name: str) -> Path:
-    return PRESETS / f"{name}.json"
+    try:
+        return preset_path(path.name)
+    except KeyError as missing:
+        raise FileNotFoundError(f"no compare configuration {path}: {missing.args[0]}") from None
 
 
 def preset_type(name: str) -> str:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
+import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
@@ -25,9 +27,10 @@ from lerobot.configs.types import FeatureType
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from tqdm import tqdm
 
+from lerobot_index.analysis.intervals import funnel_with_intervals
 from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
-from lerobot_index.envs.funnel import pooled_funnel
 from lerobot_index.envs.tasks import TASK_STATE_NAMES
+from lerobot_index.errors import require
 
 logger = logging.getLogger(__name__)
 GAMMA_ATTR = "last_gamma_chunk"
@@ -70,9 +73,45 @@ class EvalSettings:
     """Torch CPU threads (None = torch's default). Batch-1 queries of small policies are many tiny ops:
     measured here, one thread answers a tiny InDex DDPM-100 query in 0.22 s where two threads spinning
     against the renderer took 7-40 s."""
+    allow_other_hand: bool = False
+    """Evaluate an InDex policy with another hand than the one it was trained for (refused otherwise)."""
+
+    def __post_init__(self):
+        from lerobot_index.envs.tasks import TASKS
+        from lerobot_index.intent import list_hand_models
+
+        self.policy_path = Path(self.policy_path)
+        require(
+            (self.policy_path / "config.json").is_file(),
+            f"no policy checkpoint at {self.policy_path}",
+            "--policy-path",
+            "give a `pretrained_model/` folder written by lerobot-train (it holds config.json)",
+        )
+        require(self.n_episodes >= 1, f"{self.n_episodes} episodes: at least 1", "--n-episodes")
+        require(
+            self.episode_length is None or self.episode_length >= 1,
+            f"episode length {self.episode_length} must be positive",
+            "--episode-length",
+            "or leave it out for the task's horizon",
+        )
+        require(self.workers >= 1, f"{self.workers} workers: at least 1", "--workers")
+        unknown = [t for t in self.tasks if t not in TASKS]
+        require(
+            bool(self.tasks) and not unknown,
+            f"unknown tasks {unknown or self.tasks}",
+            "--tasks",
+            f"of {sorted(TASKS)}",
+        )
+        require(
+            self.hand in list_hand_models(),
+            f"unknown hand {self.hand!r}",
+            "--hand",
+            f"one of {list_hand_models()}",
+        )
 
 
 def _image_size(policy_cfg) -> int:
+    """The policy's camera size; for a state-only policy, the size its videos are rendered at."""
     for key, feature in policy_cfg.input_features.items():
         if key.startswith("observation.images."):
             return int(feature.shape[-1])
@@ -83,13 +122,11 @@ def reads_next_frame(policy) -> bool:
     """Whether the policy's next `select_action` may read the next observation's camera images.
 
     Chunking policies run their model only when their action queue is empty, on their last `n_obs_steps`
-    observations (InDex `_queue`, ACT `_action_queue`, Diffusion Policy `_queues["action"]`): with q actions
+    observations (InDex and ACT `_action_queue`, Diffusion Policy `_queues["action"]`): with q actions
     still queued the next frame is read only if q < n_obs_steps. A policy without a known queue (ACT with
     temporal ensembling, any other type) is assumed to read every frame.
     """
-    queue = getattr(policy, "_queue", None)
-    if queue is None:
-        queue = getattr(policy, "_action_queue", None)
+    queue = getattr(policy, "_action_queue", None)
     if queue is None:
         queue = (getattr(policy, "_queues", None) or {}).get(ACTION)
     if queue is None:
@@ -124,6 +161,13 @@ def evaluate_policy(settings: EvalSettings) -> dict:
     import lerobot_index  # noqa: F401  registers index types for checkpoints of this plugin
 
     policy_cfg = PreTrainedConfig.from_pretrained(Path(settings.policy_path).resolve())
+    trained_hand = getattr(policy_cfg, "hand", None) if policy_cfg.type == "index" else None
+    require(
+        trained_hand in (None, settings.hand) or settings.allow_other_hand,
+        f"the policy was trained for the {trained_hand} hand, the env would have the {settings.hand} hand",
+        f"{settings.policy_path}, --hand",
+        f"evaluate with --hand {trained_hand}, or pass --allow-other-hand to try it on purpose",
+    )
     for task in settings.tasks:
         check_policy_reads_env(policy_cfg, _env_config(settings, policy_cfg, task), settings.policy_path)
     out = Path(settings.output_dir)
@@ -158,7 +202,12 @@ def environment_state_layout(policy_cfg) -> str:
 def _env_config(settings: EvalSettings, policy_cfg, task: str):
     from lerobot_index.envs.configs import RobosuiteDexEnvConfig
 
-    overrides = {"environment_state": environment_state_layout(policy_cfg), **settings.env_overrides}
+    overrides = {
+        "environment_state": environment_state_layout(policy_cfg),
+        # a policy that reads no camera gets a state-only env: nothing is rendered but the videos
+        "use_cameras": bool(policy_cfg.image_features),
+        **settings.env_overrides,
+    }
     return RobosuiteDexEnvConfig(
         task=task,
         hand=settings.hand,
@@ -233,7 +282,7 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
                 },
             )
         env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=policy_cfg)
-        vec = env_cfg.create_envs(n_envs=1, use_async_envs=False)[env_cfg.type][0]
+        vec = env_cfg.make_vector_env()
         instruction = vec.call("task_description")[0]
         intent = (
             HandIntent.from_preprocessor(preprocessor, instruction, settings.hand)
@@ -308,11 +357,44 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
 
 
 def summarize(episodes: list[dict], tasks: list[str]) -> dict:
-    """Funnel per task and pooled over all tasks, from integer counts (see `pooled_funnel`)."""
-    per_task = {t: pooled_funnel([e["funnel"] for e in episodes if e["task"] == t]) for t in tasks}
-    per_task_seeds = {t: [e["seed"] for e in episodes if e["task"] == t] for t in tasks}
+    """Funnel per task and pooled over all tasks, from integer counts (see `pooled_funnel`), with each
+    rate's 95 % Wilson interval (`CI95`)."""
+
     return {
-        "per_task": per_task,
-        "pooled": pooled_funnel([e["funnel"] for e in episodes]),
-        "seeds": per_task_seeds,
+        "per_task": {t: funnel_with_intervals([e for e in episodes if e["task"] == t]) for t in tasks},
+        "pooled": funnel_with_intervals(episodes),
+        "seeds": {t: [e["seed"] for e in episodes if e["task"] == t] for t in tasks},
     }
+
+
+def record_policy_rollout(
+    policy_path: Path,
+    output: Path,
+    task: str = "Lift",
+    seed: int = 1000,
+    hand: str = "fdh6",
+    episode_length: int | None = None,
+    device: str | None = None,
+) -> dict:
+    """One seeded `lerobot-index eval` episode (env seed and policy noise `seed`) recorded to `output`;
+    returns its eval record."""
+    with tempfile.TemporaryDirectory(prefix="index_viz_") as tmp:
+        evaluate_policy(
+            EvalSettings(
+                policy_path=Path(policy_path),
+                output_dir=Path(tmp),
+                tasks=[task],
+                hand=hand,
+                n_episodes=1,
+                seed=seed,
+                max_videos=0,
+                max_recordings=1,
+                episode_length=episode_length,
+                device=device,
+            )
+        )
+        (record,) = json.loads((Path(tmp) / "episodes.json").read_text())
+        output = Path(output)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(Path(tmp) / record.pop("recording"), output)
+    return record

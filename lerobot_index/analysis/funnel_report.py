@@ -6,7 +6,8 @@ conversion"):
 - per task and policy SR_reach / SR_grasp / SR_task in %, from integer counts over that task's episodes;
 - "Average": the unweighted mean of the per-task rates;
 - pooled over all tasks' episodes: P(G|R) = N_{R∧G} / N_R and P(T|G) = N_{G∧T} / N_G, from integer counts.
-Every rate is computed from counts and rounded once, when printed.
+Every rate is computed from counts and rounded once, when printed, with its 95 % Wilson interval
+(`CI95`; the markdown shows it for SR_task and the pooled rates).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from lerobot_index.envs.funnel import pooled_funnel
+from lerobot_index.analysis.intervals import funnel_with_intervals
 
 STAGES = ("SR_reach", "SR_grasp", "SR_task")
 
@@ -31,13 +32,9 @@ def funnel_table(policies: dict[str, list[dict]]) -> dict:
     table = {}
     for name, episodes in policies.items():
         tasks = list(dict.fromkeys(e["task"] for e in episodes))
-        per_task = {t: pooled_funnel([e["funnel"] for e in episodes if e["task"] == t]) for t in tasks}
+        per_task = {t: funnel_with_intervals([e for e in episodes if e["task"] == t]) for t in tasks}
         average = {s: sum(per_task[t][s] for t in tasks) / len(tasks) for s in STAGES} if tasks else {}
-        table[name] = {
-            "tasks": per_task,
-            "average": average,
-            "pooled": pooled_funnel([e["funnel"] for e in episodes]),
-        }
+        table[name] = {"tasks": per_task, "average": average, "pooled": funnel_with_intervals(episodes)}
     return table
 
 
@@ -45,11 +42,20 @@ def _pct(rate: float | None) -> str:
     return "–" if rate is None else f"{100 * rate:.1f}"
 
 
+def _pct_ci(funnel: dict, rate: str) -> str:
+    """ "72.0 [58.3–82.5]": the rate and its 95 % interval, in %."""
+    interval = funnel.get("CI95", {}).get(rate)
+    if funnel[rate] is None or interval is None:
+        return _pct(funnel[rate])
+    return f"{_pct(funnel[rate])} [{100 * interval[0]:.0f}–{100 * interval[1]:.0f}]"
+
+
 def markdown(table: dict) -> str:
     tasks = list(dict.fromkeys(t for row in table.values() for t in row["tasks"]))
     header = ["Method", *tasks, "Average", "P(G|R)", "P(T|G)", "episodes"]
     lines = [
-        "SR_reach / SR_grasp / SR_task (%) per task; P(G|R), P(T|G) pooled over all episodes (%).",
+        "SR_reach / SR_grasp / SR_task (%) per task; P(G|R), P(T|G) pooled over all episodes (%); "
+        "[95 % Wilson intervals].",
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),
@@ -58,10 +64,15 @@ def markdown(table: dict) -> str:
         cells = [name]
         for task in tasks:
             funnel = row["tasks"].get(task)
-            cells.append(" / ".join(_pct(funnel[s]) for s in STAGES) if funnel else "–")
+            if funnel:
+                cells.append(
+                    f"{_pct(funnel['SR_reach'])} / {_pct(funnel['SR_grasp'])} / {_pct_ci(funnel, 'SR_task')}"
+                )
+            else:
+                cells.append("–")
         cells.append(" / ".join(_pct(row["average"].get(s)) for s in STAGES))
         pooled = row["pooled"]
-        cells += [_pct(pooled["P(G|R)"]), _pct(pooled["P(T|G)"]), str(pooled["counts"]["episodes"])]
+        cells += [_pct_ci(pooled, "P(G|R)"), _pct_ci(pooled, "P(T|G)"), str(pooled["counts"]["episodes"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

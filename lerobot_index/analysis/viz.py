@@ -8,7 +8,7 @@ frame / control step) and `time` (seconds):
 - `hand/measured/<joint>`, `hand/commanded/<joint>`: measured joints and the action's joint targets (rad);
 - `intent/gamma`, `intent/aperture_m`: γ and the virtual aperture of the commanded hand pose (the dataset's
   `index.gamma` / `index.aperture`), and `intent/measured/gamma`, `intent/measured/aperture_m` of the
-  measured hand, with the dataset's (`meta/index_intent.json`) or the checkpoint's γ calibration;
+  measured hand, with the dataset's (`meta/info.json`) or the checkpoint's γ calibration;
 - `task`: the language instruction.
 
 A rollout adds what only a rollout has: `intent/gamma_hat` (the policy's γ̂, the entry of the latest
@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import json
 import logging
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -67,7 +65,7 @@ class HandIntent:
 
     @classmethod
     def from_calibration(cls, calibration, task: str) -> HandIntent:
-        """From an `IntentCalibration` (a dataset's `meta/index_intent.json`)."""
+        """From an `IntentCalibration` (a dataset's, or a checkpoint's)."""
         return cls(calibration.hand, calibration.bounds_for(task), calibration.aperture)
 
     @classmethod
@@ -168,7 +166,7 @@ def intent_scalars(
 def record_dataset_episode(repo_id: str, root: Path, episode: int, output: Path) -> Path:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_index.intent import INTENT_META_FILE, IntentCalibration
+    from lerobot_index.intent import IntentCalibration
 
     ds = LeRobotDataset(repo_id, root=root, episodes=[episode], video_backend="pyav")
     if ds.num_frames == 0:
@@ -177,7 +175,7 @@ def record_dataset_episode(repo_id: str, root: Path, episode: int, output: Path)
         )
     state_names = ds.meta.features["observation.state"]["names"] or [f"s{i}" for i in range(12)]
     task = str(ds[0]["task"])
-    calibration = IntentCalibration.load(root) if (Path(root) / INTENT_META_FILE).is_file() else None
+    calibration = IntentCalibration.from_features(ds.meta.features, str(root))
     intent = HandIntent.from_calibration(calibration, task) if calibration else None
     recording = EpisodeRecording(output, f"{repo_id}/episode_{episode}", ds.fps, state_names[6:12], task)
     for i in range(ds.num_frames):
@@ -262,38 +260,3 @@ def rollout_arrays(data: dict, n_steps: int) -> tuple[dict[str, np.ndarray], np.
         if key.startswith("observation.images.")
     }
     return images, obs["observation.state"][0, :n_steps].numpy(), data["action"][0, :n_steps].numpy()
-
-
-def record_policy_rollout(
-    policy_path: Path,
-    output: Path,
-    task: str = "Lift",
-    seed: int = 1000,
-    hand: str = "fdh6",
-    episode_length: int | None = None,
-    device: str | None = None,
-) -> dict:
-    """One seeded `lerobot-index eval` episode (env seed and policy noise `seed`) recorded to `output`;
-    returns its eval record."""
-    from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
-
-    with tempfile.TemporaryDirectory(prefix="index_viz_") as tmp:
-        evaluate_policy(
-            EvalSettings(
-                policy_path=Path(policy_path),
-                output_dir=Path(tmp),
-                tasks=[task],
-                hand=hand,
-                n_episodes=1,
-                seed=seed,
-                max_videos=0,
-                max_recordings=1,
-                episode_length=episode_length,
-                device=device,
-            )
-        )
-        (record,) = json.loads((Path(tmp) / "episodes.json").read_text())
-        output = Path(output)
-        output.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(Path(tmp) / record.pop("recording"), output)
-    return record

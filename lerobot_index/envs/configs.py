@@ -21,6 +21,8 @@ from lerobot_index.envs.gym_env import (
     HAND_HISTORY_KEY,
 )
 from lerobot_index.envs.tasks import get_task
+from lerobot_index.errors import require
+from lerobot_index.lerobot_api import gym_settings
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_index.envs.gym_env:RobosuiteDexEnv")
@@ -39,6 +41,9 @@ class RobosuiteDexEnvConfig(EnvConfig):
     """Control frequency (Hz); also the rate of rendered videos."""
     image_size: int = 128
     """Square camera resolution (pixels)."""
+    use_cameras: bool = True
+    """Render the two cameras (`observation.images.global` / `.wrist`); False = a state-only env that never
+    renders, for policies that read the state and `observation.environment_state` alone."""
     episode_length: int | None = None
     """Control steps per episode; None = the task's default horizon at this control rate."""
     global_camera: str = DEFAULT_CAMERAS["global"]
@@ -51,8 +56,8 @@ class RobosuiteDexEnvConfig(EnvConfig):
     wrist_camera_fovy: float | None = DEFAULT_CAMERA_FOVY["wrist"]
     """Vertical field of view (degrees) of the wrist camera; None = the camera's own."""
     fast_render: bool = True
-    """Render without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU (converters
-    render the same way, so dataset and eval frames match)."""
+    """Render without shadows, reflections, skybox and multisampling: much faster on a CPU renderer
+    (converters render the same way, so dataset and eval frames match)."""
     ready_hand: bool = False
     """Start every episode with the hand pre-shaped (fingers open, thumb opposed under the palm); False = the
     hand model's open pose, as robosuite resets it. Evaluate with the setting the demonstrations had."""
@@ -72,6 +77,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
+        self.validate()
         size = (self.image_size, self.image_size, 3)
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(12,)),
@@ -81,9 +87,10 @@ class RobosuiteDexEnvConfig(EnvConfig):
                 type=FeatureType.ENV,
                 shape=(get_task(self.task).environment_state_dim(self.environment_state),),
             ),
-            "pixels/global": PolicyFeature(type=FeatureType.VISUAL, shape=size),
-            "pixels/wrist": PolicyFeature(type=FeatureType.VISUAL, shape=size),
         }
+        if self.use_cameras:
+            self.features["pixels/global"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
+            self.features["pixels/wrist"] = PolicyFeature(type=FeatureType.VISUAL, shape=size)
         self.features_map = {
             ACTION: ACTION,
             "agent_pos": OBS_STATE,
@@ -93,9 +100,47 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "pixels/wrist": f"{OBS_IMAGES}.wrist",
         }
 
+    def validate(self) -> None:
+        """Refuse settings that would run wrong or die mid-episode, before any env is built."""
+        from lerobot_index.envs.tasks import TASKS
+        from lerobot_index.intent import list_hand_models
+
+        require(self.task in TASKS, f"unknown task {self.task!r}", "--env.task", f"one of {sorted(TASKS)}")
+        require(
+            self.hand in list_hand_models(),
+            f"unknown hand {self.hand!r}",
+            "--env.hand",
+            f"one of {list_hand_models()}",
+        )
+        require(self.fps > 0, f"fps={self.fps} must be positive", "--env.fps")
+        require(
+            8 <= self.image_size <= 2048,
+            f"image_size={self.image_size} is not a camera size",
+            "--env.image_size",
+            "give the size the policy was trained on, 8-2048 pixels",
+        )
+        require(
+            self.episode_length is None or self.episode_length > 0,
+            f"episode_length={self.episode_length} must be positive",
+            "--env.episode_length",
+            "or leave it out for the task's horizon",
+        )
+        require(self.grasp_hold_steps > 0, f"grasp_hold_steps={self.grasp_hold_steps} must be positive")
+
     @property
     def package_name(self) -> str:
-        return "lerobot_index.envs.configs"
+        return "lerobot_index"
+
+    def sim_settings(self) -> dict:
+        """LeRobot's gym settings, with the task's instruction as the policy's language prompt."""
+        return gym_settings(self, get_task(self.task).instruction)
+
+    def make_vector_env(self) -> gym.vector.SyncVectorEnv:
+        """One env in a gymnasium vector env, as LeRobot's `rollout` takes it, keeping the env object within
+        reach (`.envs[0]`) for renders and funnel records."""
+        return gym.vector.SyncVectorEnv(
+            [lambda: gym.make(self.gym_id, disable_env_checker=self.disable_env_checker, **self.gym_kwargs)]
+        )
 
     @property
     def gym_id(self) -> str:
@@ -107,6 +152,7 @@ class RobosuiteDexEnvConfig(EnvConfig):
             "task": self.task,
             "hand": self.hand,
             "image_size": self.image_size,
+            "use_cameras": self.use_cameras,
             "episode_length": self.episode_length,
             "control_freq": self.fps,
             "global_camera": self.global_camera,

@@ -45,18 +45,18 @@ RIGHT_ARM_JOINTS = tuple(
     )
 )
 RIGHT_ARM_READY = (-0.463, -0.217, -0.022, -1.62, 1.55, -0.345, 0.771)
-"""Right-arm reset pose under the leaned torso (rad), measured: palm down, fingers forward, the grip site
+"""Right-arm reset pose under the leaned torso (rad): palm down, fingers forward, the grip site
 about 12 cm above the table in front of the robot; robosuite adds its init noise on top."""
 READY_HAND = np.array([-1.0, -1.0, -1.0, -1.0, 0.95, 1.0])
 """robosuite hand action of the reset pre-shape: fingers open, thumb turned to oppose and bent under the palm.
 
 The low-gain thumb takes ~36 control steps to get there from the model's open hand, so an episode that
-started open spent its first second hovering while the thumb turned (the experts wait for it: descending
+starts open spends its first second hovering while the thumb turns (the experts wait for it: descending
 with the thumb still out drives its tip onto the object). Starting shaped, as a person's hand is before a
 reach, removes that pause from every demonstration and rollout."""
 READY_HAND_STEPS = 40
 """Control steps of the one simulation that measures the ready configuration (arm and torso held): every
-hand joint is then within 0.05 rad of where it rests after 70 (measured)."""
+hand joint is then within 0.05 rad of where it rests after 70."""
 PALM_DOWN = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 """Reference EEF orientation in the base frame: palm down (grip-site z = -z), fingers forward (+x).
 
@@ -129,6 +129,8 @@ class SimConfig:
     cameras: tuple[tuple[str, str], ...] = ()
     """(role, robosuite camera name) pairs the env renders; empty = no offscreen renderer (for experts)."""
     image_size: int = 128
+    offscreen: bool = False
+    """An offscreen renderer even with no `cameras` (a state-only env that still renders videos)."""
     model_seed: int | None = 0
     """robosuite's env seed at construction, where it draws e.g. the Lift cube's size: fixed, so every env
     instance builds the same scene (episodes are reseeded at each reset)."""
@@ -136,8 +138,8 @@ class SimConfig:
     """Reset with the hand in `READY_HAND` (a configuration simulated once per env, then written at every
     reset); False = the hand model's open pose, as robosuite resets it."""
     fast_render: bool = True
-    """Render offscreen without shadows, reflections, skybox and multisampling: ~2.4x faster on CPU, same
-    scene (edges aliased)."""
+    """Render offscreen without shadows, reflections, skybox and multisampling: much faster on a CPU
+    renderer, same scene (edges aliased)."""
     torso_yaw: float | None = None
     """None = the task's default."""
     torso_pitch: float | None = None
@@ -156,7 +158,7 @@ def robosuite_make_kwargs(config: SimConfig) -> dict:
         gripper_types=[list(HAND_GRIPPERS[config.hand])],
         controller_configs=load_composite_controller_config(controller="BASIC", robot=ROBOT),
         has_renderer=False,
-        has_offscreen_renderer=bool(camera_names),
+        has_offscreen_renderer=bool(camera_names) or config.offscreen,
         # Cameras are rendered by `render_camera` after the step, not by robosuite's camera observables:
         # those sample at a sub-step whose phase drifts against the 30 Hz control step (16 sub-steps of 2 ms
         # vs a 33.3 ms period), so their frame is up to a step older than the state; and a render is
@@ -174,7 +176,8 @@ def robosuite_make_kwargs(config: SimConfig) -> dict:
 
 
 class DexSim:
-    """One robosuite task env with the dexterous GR-1; reuse it across episodes (a hard reset costs ~10 s)."""
+    """One robosuite task env with the dexterous GR-1; reuse it across episodes (a hard reset recompiles the
+    model, which is slow)."""
 
     def __init__(self, config: SimConfig):
         import robosuite as suite
@@ -272,7 +275,7 @@ class DexSim:
     def _set_reset_pose(self) -> None:
         """Make robosuite's own reset (init_qpos + its init noise) start leaned, with the right hand clear.
 
-        Leaning the upright reset pose by 0.85 rad pushes the right fingers 5 cm into the table (measured),
+        Leaning the upright reset pose by 0.85 rad pushes the right fingers 5 cm into the table,
         so the right arm starts from `RIGHT_ARM_READY` instead, palm down above the table; it is also the
         posture OSC's nullspace term pulls toward, which keeps the arm out of self-collision on the reach.
         """
@@ -316,9 +319,9 @@ class DexSim:
     def apply_fast_render(self) -> None:
         """Shadows, reflections, skybox and multisampling off in the offscreen renderer (if one exists).
 
-        Measured with Mesa llvmpipe (two 64² cameras): robosuite's defaults 190-260 ms a frame, the first
-        three flags ~137 ms, all four ~80 ms, nearly all of it the visual meshes' vertex work. MuJoCo's
-        default 4x multisampling costs ~55 ms whatever the buffer size (measured with 64² and 640x480).
+        On a software (CPU) renderer each of them costs render time the policy's small frames do not need;
+        multisampling costs about the same whatever the buffer size. What remains is mostly the visual
+        meshes' vertex work.
         """
         ctx = getattr(self.env.sim, "_render_context_offscreen", None)
         if ctx is None or (self.config is not None and not self.config.fast_render):
@@ -439,7 +442,7 @@ class DexSim:
         the order robosuite concatenates them (`object_state_names`); what robomimic stores as `obs/object`.
         Computed from the state by robosuite's sensor functions, as `_get_observations(force_update=True)`
         would, but without touching the observables: forcing them marks them sampled, so the observation
-        robosuite's next `step()` returns would lag (measured: up to 8e-3 in Stack's object-state).
+        robosuite's next `step()` returns would lag.
         """
         values = self._object_sensor_values()
         return np.concatenate([np.ravel(v) for v in values.values()]).astype(np.float32)
@@ -465,8 +468,7 @@ class DexSim:
         quat_wxyz = data.xquat[self.object_body_id]
         quat = Rotation.from_matrix(to_base @ Rotation.from_quat(quat_wxyz, scalar_first=True).as_matrix())
         # From the palm's grip site, not the funnel's finger-based grasp point: the reach an arm policy servos
-        # on must not move when the hand opens or closes (measured: with the grasp point a Stage 1 trained on
-        # 30 Lift demos reached 3 of 20 training seeds, with robosuite's grip-site offset 17 of 20).
+        # on must not move when the hand opens or closes.
         eef, _ = self.eef_pose_base()
         reach = to_base @ (self.object_point() - t_base) - eef
         goal = to_base @ (_GOALS[self.task.name](self.env) - t_base)

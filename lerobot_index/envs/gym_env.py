@@ -26,13 +26,14 @@ from lerobot_index.envs.tasks import check_environment_state, get_task
 # the wrist camera sees the object through the approach and grasp (checked on renders of an approach).
 DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
 # Per-role vertical field of view (degrees) to render with; None = the camera's own (agentview: 45°, where
-# the Lift cube spans ~3 px of a 64² frame; 25° frames just the workspace at ~8 px). The demo's policy did
-# not do better at 25° (6 of 20 vs 7 of 20, same data and seed), so the cameras keep their own.
+# the Lift cube spans ~3 px of a 64² frame; 25° frames just the workspace at ~8 px).
 DEFAULT_CAMERA_FOVY: dict[str, float | None] = {"global": None, "wrist": None}
 HISTORY = 3
 HAND_HISTORY_KEY = "hand_history"
 ENV_STATE_KEY = "environment_state"
-GYM_ID = "robosuite_dex/RobosuiteDex-v0"  # gym namespaces may not contain "."
+# The namespace is the package that registers the id on import, as LeRobot 0.7 resolves a missing id (gym
+# namespaces may not contain ".").
+GYM_ID = "lerobot_index/RobosuiteDex-v0"
 
 
 class RobosuiteDexEnv(gym.Env):
@@ -66,6 +67,8 @@ class RobosuiteDexEnv(gym.Env):
         self.control_freq = control_freq
         cameras = {"global": global_camera, "wrist": wrist_camera}
         self.cameras = {role: cam for role, cam in cameras.items() if cam} if use_cameras else {}
+        # What `render()` shows (videos): the global camera, rendered on demand when no camera is observed.
+        self.video_camera = global_camera or wrist_camera
         self.camera_fovy = {"global": global_camera_fovy, "wrist": wrist_camera_fovy}
         self.fast_render = fast_render
         self.ready_hand = ready_hand
@@ -117,6 +120,7 @@ class RobosuiteDexEnv(gym.Env):
                     control_freq=self.control_freq,
                     cameras=tuple(self.cameras.items()),
                     image_size=self.image_size,
+                    offscreen=bool(self.video_camera),
                     fast_render=self.fast_render,
                     ready_hand=self.ready_hand,
                     torso_yaw=self.torso[0],
@@ -249,6 +253,8 @@ class RobosuiteDexEnv(gym.Env):
     def render(self):
         if "global" in self._frames:
             return self._frames["global"]
+        if not self.cameras and self.video_camera:  # a state-only env renders only what is asked for
+            return self.sim.render_camera(self.video_camera, self.image_size, self.camera_fovy["global"])
         return np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
 
     def close(self):

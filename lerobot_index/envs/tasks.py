@@ -2,10 +2,10 @@
 
 Task object (what reach and grasp are measured against):
 - Lift: the cube. Stack: cubeA, the cube that is picked and stacked on cubeB. PickPlaceCan: the can.
-  NutAssemblyRound: the round nut; its reach point is the nut's handle site, where the hand takes it.
+  NutAssemblyRound: the round nut; its reach point is the nut's handle site.
 Reachability: with the torso upright the right hand falls 13-17 cm short of the table centre, so the env
-leans and yaws the torso at reset and holds it there (waist pitch 0.85 rad, yaw 0.6 rad measured for Lift and
-Stack: the right shoulder roll sits at its limit when reaching toward the midline).
+leans and yaws the torso at reset and holds it there (waist pitch 0.85 rad, yaw 0.6 rad for Lift and Stack:
+the right shoulder roll sits at its limit when reaching toward the midline).
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ TASKS: dict[str, TaskSpec] = {
     for t in (
         TaskSpec("Lift", "lift the red cube", "cube", None, horizon=200, object_state_dim=13),
         # Stack's horizon leaves time to go back for a cube dropped in the carry or fallen off cubeB (a second
-        # try takes 110-150 steps). Scripted, seeds 0-49: 300 steps 30/50 stacked, 400 35, 500 41, 600 44.
+        # try takes 110-150 steps).
         TaskSpec(
             "Stack", "stack the red cube on the green cube", "cubeA", None, horizon=500, object_state_dim=29
         ),
@@ -81,8 +81,8 @@ TASKS: dict[str, TaskSpec] = {
             object_state_dim=21,
         ),
         # The nut and the round peg both lie right of the midline: less waist yaw turns the right shoulder
-        # toward them (measured: the handle pinch with the wrist turned reaches y -0.27 within 4 mm at yaw
-        # 0.3, 3.5 cm short at 0.6).
+        # toward them (with the wrist turned, the grip site reaches y -0.27 within 4 mm at yaw 0.3 and stops
+        # 3.5 cm short at 0.6).
         TaskSpec(
             "NutAssemblyRound",
             "put the round nut on the round peg",

@@ -19,10 +19,11 @@ import torch
 import torch.nn.functional as F
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
-from lerobot.policies.diffusion.modeling_diffusion import DiffusionConditionalUnet1d, _make_noise_scheduler
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionConditionalUnet1d
 from torch import Tensor, nn
 
 from lerobot_index.configuration_index import HAND_DIMS
+from lerobot_index.lerobot_api import make_noise_scheduler
 from lerobot_index.policy.common import masked_mean, mlp, zero_padded
 
 
@@ -70,7 +71,7 @@ class DiffusionHandDecoder(nn.Module):
 
     def _scheduler(self, kind: str):
         c = self.config
-        return _make_noise_scheduler(
+        return make_noise_scheduler(
             kind,
             num_train_timesteps=c.num_train_timesteps,
             beta_start=c.beta_start,

@@ -95,7 +95,10 @@ class IndexModel(nn.Module):
             loss = loss + stage1
             logs["loss_stage1"] = stage1.item()
         if self.decoder is not None and c.stage in ("2", "joint"):
-            eef, gamma_hat = (None, None) if c.vision_only else self.stage1_sample(context)
+            eef, gamma_hat = None, None
+            if not c.vision_only:
+                with torch.set_grad_enabled(torch.is_grad_enabled() and c.stage1_in_graph):
+                    eef, gamma_hat = self.stage1_sample(context)
             cond = self.condition(context, batch, eef, gamma_hat)
             hand, hand_logs = self.decoder.loss(action[..., EEF_DIMS:], cond, valid)
             loss = loss + c.lambda_hand * hand

@@ -57,8 +57,10 @@ def _checkpoint_reading_lift_environment_state(directory):
 
 
 def test_eval_of_a_policy_whose_environment_state_has_another_task_size_fails_before_any_rollout(
-    tmp_path, monkeypatch
+    tmp_path, monkeypatch, capsys
 ):
+    import re
+
     import pytest
 
     from lerobot_index.analysis import evaluate
@@ -67,8 +69,9 @@ def test_eval_of_a_policy_whose_environment_state_has_another_task_size_fails_be
     monkeypatch.setattr(evaluate, "_run_episodes", lambda *a: pytest.fail("a rollout started"))
     args = ["eval", "--policy-path", str(checkpoint), "--output-dir", str(tmp_path / "out")]
     args += ["--tasks", "Stack", "--n-episodes", "1", "--device", "cpu"]
-    with pytest.raises(ValueError, match=r"observation\.environment_state.*\(13,\).*Stack.*\(29,\)"):
-        main(args)
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert re.search(r"^error: .*observation\.environment_state.*\(13,\).*Stack.*\(29,\)", err), err
 
 
 def _config_reading_environment_state(size):
@@ -87,6 +90,7 @@ def test_eval_gives_a_policy_reading_the_task_layout_the_task_state_on_every_tas
     from lerobot_index.envs.tasks import TASK_STATE_NAMES, TASKS
 
     config = _config_reading_environment_state(len(TASK_STATE_NAMES))
+    config.save_pretrained(tmp_path)
     settings = EvalSettings(policy_path=tmp_path, output_dir=tmp_path)
     for task in TASKS:
         env_cfg = _env_config(settings, config, task)
@@ -99,5 +103,6 @@ def test_eval_gives_a_policy_reading_robosuite_s_object_state_the_object_layout(
     from lerobot_index.envs.tasks import get_task
 
     config = _config_reading_environment_state(get_task("Lift").object_state_dim)
+    config.save_pretrained(tmp_path)
     settings = EvalSettings(policy_path=tmp_path, output_dir=tmp_path)
     assert _env_config(settings, config, "Lift").environment_state == "object"

@@ -40,7 +40,7 @@ def test_skipping_unread_renders_leaves_the_episode_records_unchanged(index_chec
     assert skipped == rendered
 
 
-@pytest.mark.parametrize(("skip", "renders_per_camera"), [(True, 2 + 2), (False, 2 + LENGTH)])
+@pytest.mark.parametrize(("skip", "renders_per_camera"), [(True, 1 + 2), (False, 1 + LENGTH)])
 def test_the_cameras_are_rendered_at_reset_and_at_each_frame_the_policy_reads(
     index_checkpoint, tmp_path, monkeypatch, skip, renders_per_camera
 ):
@@ -51,7 +51,7 @@ def test_the_cameras_are_rendered_at_reset_and_at_each_frame_the_policy_reads(
     )
     _records(index_checkpoint, tmp_path, skip)
     per_camera = {cam: calls.count(cam) for cam in set(calls)}
-    # per episode: two reset frames (rollout's reset and the vector env's autoreset after the last step)
-    # and the frames after steps 5 and 11, read by the re-plans at steps 6 and 12
+    # per episode: the reset frame (gymnasium's vector env resets a finished env on the step after, which
+    # never comes) and the frames after steps 5 and 11, read by the re-plans at steps 6 and 12
     assert per_camera == dict.fromkeys(per_camera, 2 * renders_per_camera)
     assert len(per_camera) == 2

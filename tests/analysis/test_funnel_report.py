@@ -51,12 +51,33 @@ def test_conditional_rates_are_pooled_from_integer_counts(table):
     assert table["pooled"]["P(T|G)"] == round(2 / 3, 4)
 
 
-def test_markdown_rounds_once_to_one_decimal_percent(table):
+def test_markdown_rounds_once_to_one_decimal_percent_with_wilson_intervals(table):
     text = markdown({"InDex": table})
     row = next(line for line in text.splitlines() if line.startswith("| InDex"))
-    assert (
-        row == "| InDex | 75.0 / 50.0 / 25.0 | 100.0 / 50.0 / 50.0 | 87.5 / 50.0 / 37.5 | 60.0 | 66.7 | 6 |"
+    assert row == (
+        "| InDex | 75.0 / 50.0 / 25.0 [5–70] | 100.0 / 50.0 / 50.0 [9–91] | 87.5 / 50.0 / 37.5 | "
+        "60.0 [23–88] | 66.7 [21–94] | 6 |"
     )
+
+
+def test_every_rate_has_the_wilson_interval_of_its_own_counts(table):
+    from lerobot_index.analysis.intervals import wilson_interval
+
+    lift, pooled = table["tasks"]["Lift"], table["pooled"]
+    assert lift["CI95"]["SR_reach"] == [round(v, 4) for v in wilson_interval(3, 4)]
+    assert pooled["CI95"]["P(G|R)"] == [round(v, 4) for v in wilson_interval(3, 5)]  # N_{R∧G} / N_R
+    assert pooled["CI95"]["P(T|G)"] == [round(v, 4) for v in wilson_interval(2, 3)]  # N_{G∧T} / N_G
+
+
+@pytest.mark.parametrize(
+    ("successes", "trials", "low", "high"),
+    # Newcombe (1998), Statistics in Medicine 17:857, Table I, method 3 (Wilson score, no correction)
+    [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)],
+)
+def test_wilson_interval_matches_the_published_values(successes, trials, low, high):
+    from lerobot_index.analysis.intervals import wilson_interval
+
+    assert [round(v, 4) for v in wilson_interval(successes, trials)] == [low, high]
 
 
 def test_funnel_cli_writes_table_and_a_decodable_plot(tmp_path):

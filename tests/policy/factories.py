@@ -68,6 +68,16 @@ def training_batch(batch_size: int = 2, horizon: int = 8, seed: int = 0) -> dict
     return batch
 
 
+def parameters_with_gradients(policy, batch: dict) -> set[str]:
+    """Names of the parameters that one backward pass on `batch` gives a gradient."""
+    policy.zero_grad(set_to_none=True)
+    loss, _ = policy.forward(clone(batch))
+    loss.backward()
+    names = {name for name, p in policy.named_parameters() if p.grad is not None}
+    policy.zero_grad(set_to_none=True)
+    return names
+
+
 def clone(batch: dict) -> dict:
     return {k: v.clone() if isinstance(v, torch.Tensor) else copy.deepcopy(v) for k, v in batch.items()}
 

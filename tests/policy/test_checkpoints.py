@@ -5,7 +5,13 @@ import torch
 
 from lerobot_index.modeling_index import IndexPolicy
 from tests.policy import artifact
-from tests.policy.factories import observation, small_config, small_policy, training_batch
+from tests.policy.factories import (
+    observation,
+    parameters_with_gradients,
+    small_config,
+    small_policy,
+    training_batch,
+)
 
 
 def _actions(policy, seed=0):
@@ -29,20 +35,33 @@ def test_committed_artifact_outputs_still_match():
         torch.testing.assert_close(got[key], want[key], rtol=1e-4, atol=1e-5, msg=key)
 
 
+def _encoder_trains(policy) -> bool:
+    """Whether a backward pass reaches the encoder (all of it or none of it, as `trained_parameters` says).
+    Its weights keep `requires_grad` either way: DDP and LeRobot's EMA take the trainable ones at start."""
+    encoder = {
+        name for name, p in policy.named_parameters() if id(p) in map(id, policy.model.encoder_parameters())
+    }
+    assert all(p.requires_grad for p in policy.model.encoder_parameters())
+    reached = parameters_with_gradients(policy, training_batch()) & encoder
+    assert reached in (set(), encoder)
+    listed = {id(p) for p in policy.trained_parameters()} & {id(p) for p in policy.model.encoder_parameters()}
+    assert bool(listed) == bool(reached)
+    return bool(reached)
+
+
 def test_resume_restores_the_step_buffer_and_the_freeze_state(tmp_path):
     policy = small_policy(freeze_backbone_steps=3)
-    encoder = policy.model.encoder_parameters()
-    assert not any(p.requires_grad for p in encoder)
+    assert not _encoder_trains(policy)
     policy.update()
     policy.update()
     policy.save_pretrained(tmp_path)
 
     resumed = IndexPolicy.from_pretrained(tmp_path)
     assert int(resumed.train_step) == 2
-    assert not any(p.requires_grad for p in resumed.model.encoder_parameters())
+    assert not _encoder_trains(resumed)
     resumed.update()
     assert int(resumed.train_step) == 3
-    assert all(p.requires_grad for p in resumed.model.encoder_parameters())
+    assert _encoder_trains(resumed)
 
 
 def test_loading_past_the_freeze_unfreezes_right_away(tmp_path):
@@ -50,8 +69,19 @@ def test_loading_past_the_freeze_unfreezes_right_away(tmp_path):
     policy.update()
     policy.save_pretrained(tmp_path)
     resumed = IndexPolicy.from_pretrained(tmp_path)
-    assert all(p.requires_grad for p in resumed.model.encoder_parameters())
+    assert _encoder_trains(resumed)
     assert resumed.forward(training_batch())[1]["backbone_frozen"] == 0.0
+
+
+def test_a_frozen_encoder_is_left_unchanged_by_an_optimizer_step():
+    policy = small_policy(freeze_backbone_steps=5)
+    optimizer = torch.optim.AdamW(policy.get_optim_params(), weight_decay=0.1)
+    encoder = [p.detach().clone() for p in policy.model.encoder_parameters()]
+    expert = policy.model.backbone.expert.action_out.weight.detach().clone()
+    policy.forward(training_batch())[0].backward()
+    optimizer.step()
+    assert all(torch.equal(a, p) for a, p in zip(encoder, policy.model.encoder_parameters(), strict=True))
+    assert not torch.equal(expert, policy.model.backbone.expert.action_out.weight)
 
 
 def test_stage2_started_from_a_stage1_checkpoint_restarts_the_step_count(tmp_path):
@@ -97,7 +127,8 @@ def test_param_groups_carry_the_configured_learning_rates(stage, expected):
 def test_param_groups_keep_frozen_parameters():
     policy = small_policy(freeze_backbone_steps=10)
     backbone = next(g for g in policy.get_optim_params() if g["name"] == "backbone")
-    assert backbone["params"] and not any(p.requires_grad for p in backbone["params"])
+    assert backbone["params"] and all(p.requires_grad for p in backbone["params"])
+    assert not {id(p) for p in backbone["params"]} & {id(p) for p in policy.trained_parameters()}
 
 
 def test_vision_only_stage2_starts_from_a_full_stage1_checkpoint(tmp_path):
@@ -107,3 +138,36 @@ def test_vision_only_stage2_starts_from_a_full_stage1_checkpoint(tmp_path):
     torch.testing.assert_close(
         stage2.model.backbone.expert.action_out.weight, stage1.model.backbone.expert.action_out.weight
     )
+
+
+def test_a_state_only_policy_reloads_and_acts_identically(tmp_path):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.utils.constants import OBS_ENV_STATE
+
+    config = small_config(stage="2")
+    config.input_features = {
+        k: v for k, v in config.input_features.items() if not k.startswith("observation.images.")
+    }
+    config.input_features[OBS_ENV_STATE] = PolicyFeature(FeatureType.ENV, (13,))
+    torch.manual_seed(0)
+    policy = IndexPolicy(config)
+    policy.save_pretrained(tmp_path)
+    loaded = IndexPolicy.from_pretrained(tmp_path)
+    assert not loaded.config.image_features
+    obs = {k: v for k, v in observation().items() if not k.startswith("observation.images.")}
+    obs[OBS_ENV_STATE] = torch.randn(2, 13, generator=torch.Generator().manual_seed(1))
+    chunks = []
+    for p in (policy, loaded):
+        p.eval()
+        torch.manual_seed(0)
+        chunks.append(p.predict_action_chunk(dict(obs)))
+    assert chunks[0].shape == (2, config.horizon, 12) and torch.equal(chunks[0], chunks[1])
+
+
+@pytest.mark.parametrize("in_graph", [True, False])
+def test_stage2_back_propagates_into_stage1_only_when_it_stays_in_the_graph(in_graph):
+    policy = small_policy(stage="2", stage1_in_graph=in_graph)
+    reached = parameters_with_gradients(policy, training_batch())
+    expert = {f"model.backbone.expert.{n}" for n, _ in policy.model.backbone.expert.named_parameters()}
+    assert any(n.startswith("model.decoder.") for n in reached)
+    assert bool(reached & expert) == in_graph

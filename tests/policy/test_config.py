@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import pytest
@@ -20,7 +21,8 @@ def test_config_round_trips_through_config_json(tmp_path):
     assert json.loads((tmp_path / "config.json").read_text())["type"] == "index"
     loaded = PreTrainedConfig.from_pretrained(tmp_path)
     assert isinstance(loaded, IndexConfig)
-    assert loaded == config
+    assert loaded.pretrained_path == tmp_path  # LeRobot 0.7 records where a config was loaded from
+    assert dataclasses.replace(loaded, pretrained_path=None) == config
 
 
 @pytest.mark.parametrize(
@@ -49,3 +51,37 @@ def test_baseline_heads_refuse_a_second_stage():
 
 def test_integer_stage_is_normalised_to_its_string():
     assert IndexConfig(device="cpu", stage=2).stage == "2"
+
+
+@pytest.mark.parametrize(("field", "value"), [("scheduler_decay_steps", -1), ("scheduler_min_lr_ratio", 1.5)])
+def test_a_wrong_lr_schedule_is_refused_at_construction(field, value):
+    with pytest.raises(ValueError, match=field):
+        small_config(**{field: value})
+
+
+def test_the_cosine_schedule_decays_every_modules_lr_to_its_own_floor():
+    import torch
+
+    from lerobot_index.modeling_index import IndexPolicy
+
+    config = small_config(
+        lr=4e-4,
+        backbone_lr=2e-4,
+        scheduler_warmup_steps=10,
+        scheduler_decay_steps=100,
+        scheduler_min_lr_ratio=0.1,
+    )
+    policy = IndexPolicy(config)
+    optimizer = torch.optim.AdamW(policy.get_optim_params())
+    peak = [g["lr"] for g in optimizer.param_groups]
+    assert len(set(peak)) == 3  # the per-module LRs: Stage-1 head, backbone, decoder
+    scheduler = config.get_scheduler_preset().build(optimizer, num_training_steps=100)
+    seen = []
+    for _ in range(120):
+        seen.append([g["lr"] for g in optimizer.param_groups])
+        optimizer.step()
+        scheduler.step()
+    assert all(lr < p / 5 for lr, p in zip(seen[0], peak, strict=True))  # warm-up starts low
+    assert all(max(s[i] for s in seen) > 0.95 * p for i, p in enumerate(peak))  # near each peak
+    assert seen[-1] == pytest.approx([0.1 * p for p in peak])  # and holds a tenth of it after the decay
+    assert small_config().get_scheduler_preset().type == "constant_with_warmup"  # the paper's: no decay

@@ -76,7 +76,7 @@ def test_lerobot_eval_runs_a_trained_index_checkpoint_on_robosuite_dex(stage2_ch
         f"--policy.path={stage2_checkpoint}",
         "--env.type=robosuite_dex",
         "--env.task=Lift",
-        "--env.image_size=64",
+        "--env.image_size=32",  # the size the policy was trained on (another is refused)
         "--env.episode_length=8",
         "--eval.n_episodes=1",
         "--eval.batch_size=1",

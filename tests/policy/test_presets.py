@@ -5,17 +5,16 @@ for the weights that need a download)."""
 import dataclasses
 import json
 import subprocess
-from pathlib import Path
 
 import lerobot.policies  # noqa: F401  registers LeRobot's own policy types (act, diffusion)
 import pytest
 import torch
 from lerobot.configs.train import TrainPipelineConfig
+from lerobot_index.policies_configs import PRESETS_DIR as PRESETS
 
 from tests.policy.factories import language, observation, small_config, training_batch, vla_overrides
 from tests.policy.test_end_to_end import BIN, ENV
 
-PRESETS = Path(__file__).resolve().parents[2] / "policies_configs"
 VARIANTS = {
     "index_full_stage1": {"stage": "1", "head": "index", "use_gamma": True, "vision_only": False},
     "index_full_stage2": {"stage": "2", "head": "index", "hand_decoder": "diffusion"},
@@ -134,7 +133,8 @@ def test_vla_preset_builds_a_policy_with_miniature_sizes(name, vla_assets):
     assert any(".lora_" in n for n, _ in policy.named_parameters())
     if config.stage == "1":  # the VLM frozen for the first 5k updates
         assert policy.backbone_frozen
-        assert not any(p.requires_grad for p in policy.model.encoder_parameters())
+        trained = {id(p) for p in policy.trained_parameters()}
+        assert not any(id(p) in trained for p in policy.model.encoder_parameters())
     else:  # Stage 2: everything upstream at 1e-6
         groups = {g["name"]: g["lr"] for g in policy.get_optim_params()}
         assert groups == {"hand_decoder": 1e-4, "stage1_head": 1e-6, "backbone": 1e-6}

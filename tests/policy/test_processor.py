@@ -52,15 +52,16 @@ def test_gamma_target_is_computed_from_the_physical_hand_joints():
     assert not torch.allclose(out["action"], raw["action"])  # normalised after the γ step
 
 
-def test_dataset_calibration_file_wins_over_the_hand_references(policy_dataset):
+def test_the_datasets_calibration_wins_over_the_hand_references(policy_dataset):
+    from types import SimpleNamespace
+
     bounds = IntentBounds(0.05, 0.12)
-    IntentCalibration("fdh6", "gr1_fdh6", {"*": bounds}, "test").save(policy_dataset.root)
-    try:
-        pre, _ = make_pre_post_processors(
-            small_config(), dataset_stats=_stats(), dataset_meta=policy_dataset.meta
-        )
-    finally:
-        (policy_dataset.root / "meta" / "index_intent.json").unlink()
+    calibration = IntentCalibration("fdh6", "gr1_fdh6", {"*": bounds}, "test")
+    gamma = {"dtype": "float32", "shape": (1,), "names": ["gamma"], "info": calibration.feature_info()}
+    meta = SimpleNamespace(
+        root=policy_dataset.root, features={**policy_dataset.meta.features, "index.gamma": gamma}
+    )
+    pre, _ = make_pre_post_processors(small_config(), dataset_stats=_stats(), dataset_meta=meta)
     step = next(s for s in pre.steps if isinstance(s, IntentProcessorStep))
     assert step.bounds_for("any task") == bounds
 

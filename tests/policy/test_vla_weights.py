@@ -8,7 +8,13 @@ import pytest
 import torch
 
 from lerobot_index.modeling_index import IndexPolicy
-from tests.policy.factories import language, observation, small_policy, training_batch
+from tests.policy.factories import (
+    language,
+    observation,
+    parameters_with_gradients,
+    small_policy,
+    training_batch,
+)
 
 RANK = 4
 
@@ -51,10 +57,13 @@ def test_lora_adds_rank_times_in_plus_out_parameters_per_adapted_layer(vla):
 
 def test_lora_frozen_phase_trains_only_the_adapters_and_the_new_heads(vla):
     policy = small_policy(**vla[1], lora_rank=RANK, freeze_backbone_steps=5)
-    trainable = {name for name, p in policy.named_parameters() if p.requires_grad}
-    outside = {n for n in trainable if ".lora_" not in n and not n.startswith("model.decoder.")}
+    trained = {name for name, p in policy.named_parameters() if id(p) in map(id, policy.trained_parameters())}
+    outside = {n for n in trained if ".lora_" not in n and not n.startswith("model.decoder.")}
     assert not outside
-    assert any(".lora_" in n for n in trainable) and any(n.startswith("model.decoder.") for n in trainable)
+    assert any(".lora_" in n for n in trained) and any(n.startswith("model.decoder.") for n in trained)
+    # What a backward pass reaches: the adapters only (Stage 1 does not run the hand decoder).
+    reached = parameters_with_gradients(policy, language(training_batch()))
+    assert reached and reached <= trained and all(".lora_" in n for n in reached)
 
 
 def test_schedule_unfreezes_the_vlm_at_the_configured_step_and_never_the_adapted_weights(vla):
@@ -64,9 +73,14 @@ def test_schedule_unfreezes_the_vlm_at_the_configured_step_and_never_the_adapted
     wrapped = [p for name, p in backbone.vla.named_parameters() if ".base_layer." in name]
     seen = []
     for _ in range(3):
-        seen.append((all(p.requires_grad for p in vlm), any(p.requires_grad for p in wrapped)))
+        trained = {id(p) for p in policy.trained_parameters()}
+        seen.append((all(id(p) in trained for p in vlm), any(id(p) in trained for p in wrapped)))
         policy.update()
     assert seen == [(False, False), (False, False), (True, False)]
+    reached = parameters_with_gradients(policy, language(training_batch()))
+    prefix = type(backbone).encoder_prefix
+    assert any(prefix in n and ".lora_" not in n for n in reached)  # the VLM itself trains now
+    assert not any(".base_layer." in n for n in reached)
 
 
 def test_lora_checkpoint_reloads_and_acts_identically(vla, tmp_path):

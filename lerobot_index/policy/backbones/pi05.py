@@ -12,13 +12,16 @@ state is normalised to [-1, 1] for this backbone.
 
 from __future__ import annotations
 
-import contextlib
-import threading
-
 import torch
 from lerobot.policies.common.vla_utils import make_att_2d_masks, prepare_attention_masks_4d
 from torch import Tensor, nn
 
+from lerobot_index.lerobot_api import (
+    pi05_fix_state_dict_keys,
+    pi05_model_sizes,
+    pi05_preprocess_images,
+    use_eager_attention,
+)
 from lerobot_index.policy.backbones.vla import (
     VLABackbone,
     expert_lora_targets,
@@ -34,37 +37,6 @@ TINY_GEMMA = dict(width=64, depth=2, mlp_dim=128, num_heads=8, num_kv_heads=1, h
 TINY_VOCAB = 1024
 """Token ids of the miniature (PaliGemma's 257k-entry table would be 2/3 of its weights)."""
 TINY_SIGLIP = dict(hidden_size=32, num_hidden_layers=1, num_attention_heads=2, patch_size=16)
-_BUILD_LOCK = threading.Lock()
-
-
-@contextlib.contextmanager
-def _miniature_sizes():
-    """While building: LeRobot's Gemma variants and PaliGemma's vision tower at the miniature sizes."""
-    import lerobot.policies.pi05.modeling_pi05 as pi05
-
-    mapping = pi05.CONFIG_MAPPING
-
-    class Sizes:
-        def __getitem__(self, key):
-            if key != "paligemma":
-                return mapping[key]
-
-            def paligemma(**kwargs):
-                hf_config = mapping["paligemma"](**kwargs)
-                for name, value in TINY_SIGLIP.items():
-                    setattr(hf_config.vision_config, name, value)
-                return hf_config
-
-            return paligemma
-
-    with _BUILD_LOCK:
-        original = pi05.get_gemma_config, pi05.CONFIG_MAPPING
-        pi05.get_gemma_config = lambda variant: pi05.GemmaConfig(**TINY_GEMMA)
-        pi05.CONFIG_MAPPING = Sizes()
-        try:
-            yield
-        finally:
-            pi05.get_gemma_config, pi05.CONFIG_MAPPING = original
 
 
 def pi05_config(config, action_dim: int):
@@ -74,7 +46,7 @@ def pi05_config(config, action_dim: int):
     size = config.vla_image_size or DEFAULT_IMAGE_SIZE
     cfg = PI05Config(
         device=config.device,
-        dtype=config.vla_dtype,
+        dtype=getattr(torch, config.vla_dtype),  # LeRobot 0.7 takes a torch.dtype
         chunk_size=config.horizon,
         n_action_steps=config.n_action_steps,
         image_resolution=(size, size),
@@ -97,7 +69,7 @@ class Pi05Backbone(VLABackbone):
         cfg = pi05_config(config, action_dim)
         if config.pi05_size == "full":
             return PI05Policy(cfg)
-        with _miniature_sizes():
+        with pi05_model_sizes(TINY_GEMMA, TINY_SIGLIP):
             policy = PI05Policy(cfg)
         # PaliGemma's projector is hard-wired to 2048 wide (the 2B VLM); the miniature's VLM is 64 wide.
         vlm = policy.model.paligemma_with_expert.paligemma
@@ -130,7 +102,7 @@ class Pi05Backbone(VLABackbone):
         return self.vla.paligemma_with_expert.paligemma.config.text_config.hidden_size
 
     def prefix(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
-        images, image_masks = self.lerobot_policy._preprocess_images(batch)
+        images, image_masks = pi05_preprocess_images(self.lerobot_policy, batch)
         tokens, token_masks = self.language(batch)
         embeddings, pad_masks, att_masks = self.vla.embed_prefix(images, image_masks, tokens, token_masks)
         return embeddings.to(self._vlm_dtype()), pad_masks, att_masks
@@ -143,7 +115,7 @@ class Pi05Backbone(VLABackbone):
     def prefill(self, embeddings: Tensor, pad_masks: Tensor, att_masks: Tensor):
         pw = self.vla.paligemma_with_expert
         # As PI05Pytorch.sample_actions: eager attention for the cached prefix (the expert reads the cache).
-        pw.paligemma.model.language_model.config._attn_implementation = "eager"
+        use_eager_attention(pw.paligemma.model.language_model)
         masks_4d = prepare_attention_masks_4d(make_att_2d_masks(pad_masks, att_masks))
         (hidden, _), cache = pw.forward(
             attention_mask=masks_4d,
@@ -156,5 +128,5 @@ class Pi05Backbone(VLABackbone):
 
     def remap_state_dict(self, state: dict[str, Tensor]) -> dict[str, Tensor]:
         # PI05Policy.from_pretrained's own remapping (openpi key fixes, then the `model.` prefix).
-        fixed = self.lerobot_policy._fix_pytorch_state_dict_keys(state, self.lerobot_policy.config)
+        fixed = pi05_fix_state_dict_keys(self.lerobot_policy, state)
         return {k if k.startswith("model.") else f"model.{k}": v for k, v in fixed.items()}

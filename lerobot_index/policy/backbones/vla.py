@@ -225,8 +225,8 @@ class VLABackbone(IndexBackbone):
 
         targets = config.lora_target_modules or self.default_lora_targets
         lora = LoraConfig(r=config.lora_rank, lora_alpha=config.lora_alpha, target_modules=targets)
-        # PEFT marks only the adapters of the module it is given as trainable; the VLM is re-opened by the
-        # freeze schedule (IndexPolicy._apply_freeze), which skips the weights the adapters wrap.
+        # PEFT marks only the adapters of the module it is given as trainable; IndexPolicy re-opens the
+        # VLM (`encoder_parameters`, which skips the weights the adapters wrap) for the freeze schedule.
         inject_adapter_in_model(lora, self.vla)
         if not self._lora_owned():
             raise ValueError(f"lora_target_modules={targets!r} matched no layer of the {config.backbone} VLA")
