@@ -40,8 +40,8 @@ def _run_seed(seed: int) -> EpisodeRecording:
 
 @contextlib.contextmanager
 def _single_threaded_children():
-    """One BLAS/OpenMP thread per worker: with tiny matrices, two processes x two threads on two cores
-    ran 2x slower than one process (measured)."""
+    """One BLAS/OpenMP thread per worker: the matrices are tiny, so more threads only contend for the cores
+    the worker processes already share."""
     saved = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: "1" for k in _THREAD_VARS})
     try:

@@ -64,10 +64,10 @@ def run_expert_episode(env: RobosuiteDexEnv, seed: int, max_steps: int | None = 
     # each expert samples its own style type (TopPinchExpert.params_class and its subclasses' extensions)
     params = expert_class.params_class.sample(np.random.default_rng([STYLE_STREAM, seed]), env.hand_name)
     expert = expert_class(sim, params)
-    # robosuite's MJCF, the XML this sim was compiled from; robosuite's own collector stores MuJoCo's
-    # re-serialisation (`sim.model.get_xml()`), which drops the GR-1 scene's explicit inertials (table 32 ->
-    # 70 kg, palms 0.5 -> 0.96 kg when recompiled), so replays diverged from the first step (Stack dropped
-    # its cube); this one recompiles to the same model and replays bit-exactly on one machine.
+    # robosuite's MJCF, the XML this sim was compiled from, not MuJoCo's re-serialisation
+    # (`sim.model.get_xml()`, what robosuite's own collector stores): that drops the GR-1 scene's explicit
+    # inertials (table 32 -> 70 kg, palms 0.5 -> 0.96 kg when recompiled), so a replay would diverge from
+    # the first step. This one recompiles to the same model and replays bit-exactly on the same machine.
     model_file = sim.env.model.get_xml()
     limit = max_steps or round(env.task_spec.horizon * env.control_freq / 30)
     states, actions = [], []

@@ -5,18 +5,9 @@ move (carry, wrist straightening) -> align (hole over the peg) -> lower (down th
 ring is around the peg) -> retreat. A nut that slips in the lift or falls on the way is gone back for (twice).
 The per-episode style (`NutParams.sample`) varies the approach, speeds, pre-shape, closing timing/profile and
 where on the ring the pinch goes.
-Measured (benchmarks/results/experts.json): 38 successes in seeds 0-49 (76 %), 29 with the ready hand (36 and
-23 before the quick lift, seeds 50-99 33 -> 35: `lift_step`). Before the hand held its joints where the ring
-stopped them (plus a 0.15-0.3 rad squeeze) instead of driving on toward the grasp pose: 8 (the nut slid down
-out of the pinch 40-50 steps after the lift starts); the handle pinch before the ring pinch: 3; with the grip
-site 6.5-7.1 cm above the pinch point instead of 5.8-6.4: 25 (24 with the ready hand; 5.1-5.7 cm: 35, 24). The
-13 failures before the quick lift (traced; all but one run to the 400-step horizon): 6 drop the nut beside the
-peg (5-7 cm off, leaning on it) and their regrasps fail, 5 drop it on the way (it lies on the table 10-30 cm
-from the peg) and are on their last regrasp, 1 is still carrying it on its last try, 1 wedges it on the peg
-top. See the facts below before tuning.
 
-Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base
-frame `robot0_base`):
+Facts it relies on (robosuite 1.5.2, 30 Hz, torso pitch 0.85, waist yaw 0.3 for this task, base frame
+`robot0_base`); the measurements behind them: `benchmarks/experts_history.md`.
 - The round nut settles with its centre at z -0.12 (table top -0.13), x 0.435-0.44, y -0.225..-0.11, any
   yaw. Its handle is a 5 x 3.2 x 2 cm bar whose centre (the handle site, the reach point) sits 6 cm from the
   nut centre along the nut's x axis; the ring (inner radius 3.1 cm, outer 5.4 cm) leaves 3 cm of free
@@ -35,28 +26,20 @@ frame `robot0_base`):
   pinched: the wrist turns so that a point of the ring lies straight ahead of the hand, thumb in the hole,
   fingertips outside, which any nut yaw allows within the wrist's limits, and the nut's centre of mass
   (~1 cm from its centre toward the handle, estimated from the geometry) sits 3.8-4.4 cm from the pinch
-  instead of ~6 cm beside it.
-- The handle pinch it replaced tilted the lifted nut 15-65 degrees (hanging from the handle, the torque about
-  the pinch axis held only by the two fingertips' friction) and failed for handles whose turn lay beyond the
-  wrist's limits; the ring pinch lifts it tilted 7-12 degrees (seeds 0-16). What failed was the hold: the
-  thumb's pitch (kp 2, at 0.9-1.0 of its 1.22 rad target) gives way, the little and ring fingers past the
-  wall keep curling, and the nut slid out downward within ~50 steps, until the hand was held where the ring
-  stopped it (`NutParams.squeeze`, as PickPlaceCan's can). The model's friction is already
-  elliptic with impratio 20, so this is not MuJoCo's soft-friction creep; our guess (not measured) is that
-  the fingertips' closing arc, which runs down the wall, pushes the nut down. Tried on 4-10 seeds each and
-  no better: keeping the wrist turned through the carry, faster carries, the little and ring fingers held
-  open, the hand pitched 15 degrees fingers-down, dragging the nut along the table to beside the peg before
-  lifting (1 of 4; it slid out during the 14 cm rise instead), and an inside-out grasp (index, middle and
-  thumb spread inside the hole: never lifted).
+  instead of ~6 cm beside it, so the lifted nut hangs tilted only 7-12 degrees.
+- Driven on toward the grasp pose, the thumb's pitch (kp 2, at 0.9-1.0 of its 1.22 rad target) gives way,
+  the little and ring fingers past the wall keep curling, and the nut slides out downward within ~50 steps;
+  the hand is held where the ring stopped it instead (`NutParams.squeeze`, as PickPlaceCan's can), and the
+  lift is quick (`NutAssemblyExpert.lift_step`).
 - OSC realises only about a quarter of each commanded step per control step far from the target, so the
   carry commands 0.02-0.03 m steps. Re-measuring the in-hand offset every step while carrying makes a
-  feedback loop (the nut swings back, the target moves forward, the hand chases it) that flung the nut:
+  feedback loop (the nut swings back, the target moves forward, the hand chases it) that flings the nut:
   the offset is measured once after the lift and only low-pass tracked near the peg.
-- With the wrist straight the nut's centre sits in front of the grip site (5.3 cm measured, seed 0) wherever
-  the ring was taken, so the wrist straightens (2 degrees a step) on the way to the peg: the grip site then
-  stays within reach of the place targets.
+- With the wrist straight the nut's centre sits in front of the grip site (~5 cm) wherever the ring was
+  taken, so the wrist straightens (2 degrees a step) on the way to the peg: the grip site then stays within
+  reach of the place targets.
 - A nut held on while it is pushed down the peg wedges tilted half way; released once its ring is around
-  the peg top it slides down on its own more often. The hole's axis (not the centre of a tilted nut) is
+  the peg top, it more often slides down on its own. The hole's axis (not the centre of a tilted nut) is
   lined up with the peg.
 """
 
@@ -92,8 +75,8 @@ class NutParams(PinchParams):
     on its own. Held on, a nut hanging tilted from the hand wedges on the peg half way down."""
     squeeze: float = 0.2
     """Hand joints held this far (rad) past where the ring stopped them, from the lift on: driven on toward
-    the grasp pose, the little and ring fingers past the wall kept curling and the nut slid out (module
-    docstring); held, 25 of seeds 0-49 succeeded with 0.15 rad and 26 with 0.3 (8 before)."""
+    the grasp pose, the little and ring fingers past the wall keep curling and the nut slides out (module
+    docstring)."""
     handle_clearance_deg: float = 60.0
     """Preferred angle about the nut's axis between the pinch point and the handle (degrees): far enough that
     the fingers miss the handle, near enough that the nut's mass (shifted ~1 cm toward the handle) hangs
@@ -135,10 +118,8 @@ class NutAssemblyExpert(TopPinchExpert):
     wrist_rate = np.radians(2.0)
     """Wrist turn per step while the nut is carried."""
     lift_step = 0.05
-    """Speed cap (m per step) of the lift. The ring slides out of the pinch within ~50 steps of hanging, so
-    the lift is quick. Nut on the peg, seeds 0-49 / 50-99: 36 / 33 lifting at the approach's 0.022-0.035,
-    39 / 35 at 0.05 with the regrasps then approaching at 0.05 too (shipped, at the approach's speed: 38 / not
-    measured), 36 at 0.08, 23 at 0.012."""
+    """Speed cap (m per step) of the lift: the ring slides out of the pinch within ~50 steps of hanging, so
+    the lift is quick. A regrasp approaches at the approach's own speed again (`goto`)."""
 
     phase_order = (
         *TopPinchExpert.phase_order,
@@ -163,6 +144,51 @@ class NutAssemblyExpert(TopPinchExpert):
 
     table_nut_z = -0.12
     """Nut centre resting on the table (base frame), also around the peg."""
+    turn_candidates = 43
+    """Wrist turns tried between the limits when choosing where on the ring to pinch (`object_yaw`)."""
+    min_handle_clearance_deg = 45.0
+    """Least angle (degrees) about the nut's axis between the pinch point and the handle: nearer, the fingers
+    land on the handle."""
+    handle_penalty = 10.0
+    """Cost added to a wrist turn whose pinch point is nearer the handle than that: ruled out in practice."""
+    straight_wrist_cost = 0.1
+    """Cost per radian of wrist turn: a small preference for straighter wrists."""
+    drop_gap = 0.15
+    """Grip site's height above the nut centre (m) beyond which the nut counts as dropped."""
+    min_axis_vertical = 0.5
+    """Vertical component of the nut's axis below which (hanging past 60 degrees) the hole point falls back
+    to the nut centre."""
+    place_tolerance = 0.015
+    """Servo position error (m) at which the carry counts as over the peg."""
+    align_tolerance = 0.006
+    """Horizontal distance (m) of the hole point from the peg axis at which the lowering begins (the hole
+    leaves 1.1 cm of radial clearance)."""
+    track_gain = 0.1
+    """Low-pass gain with which the in-hand offset follows its measurement near the peg (`over_peg`)."""
+    lower_target_clearance = 0.01
+    """The lowering aims the nut centre this far (m) above `table_nut_z`."""
+    stall_check_steps = 20
+    """Control steps into the lowering before it can count as stalled."""
+    stall_window = 15
+    """Control steps over which a lowering nut that sank less than `stall_drop` counts as stalled (wedged)."""
+    stall_drop = 0.003
+    """Least sink (m) of a lowering nut over `stall_window` steps: less, it is released where it is."""
+    release_fingers = -0.8
+    """Finger command (robosuite hand action) of the release pose: open part way."""
+    release_steps = 10
+    """Control steps over which the hand opens at the release."""
+    release_wait_steps = 15
+    """Control steps of the release before the retreat."""
+    retreat_back = (-0.03, 0.0, 0.03)
+    """First target of the retreat (m, base frame, from where it began): back toward the robot, off the
+    ring."""
+    retreat_back_steps = 15
+    """Control steps of that first target."""
+    retreat_up = (-0.08, 0.0, 0.12)
+    """Second target of the retreat (m, from where it began): back and up."""
+    retreat_min_steps = 10
+    """Control steps of the retreat before the episode may end (once success has held for
+    `hold_after_success` steps)."""
 
     # ---- geometry -----------------------------------------------------------------------------------------
     def nut_centre(self) -> np.ndarray:
@@ -180,13 +206,14 @@ class NutAssemblyExpert(TopPinchExpert):
     def object_yaw(self) -> float:
         """The wrist turn for the ring pinch: the pinch point lies straight ahead of the hand, across the
         ring's wall, so the turn picks the point on the ring. Of the turns within the wrist's asymmetric
-        limits, the one whose point is `handle_clearance_deg` from the handle (never under 45 degrees: the
-        fingers would land on it), with a small preference for straighter wrists."""
+        limits, the one whose point is `handle_clearance_deg` from the handle (never under
+        `min_handle_clearance_deg`), with a small preference for straighter wrists."""
         phi = float(np.arctan2(*self.handle_dir()[1::-1]))
-        turns = np.linspace(-self.max_wrist_turn_left, self.max_wrist_turn, 43)
+        turns = np.linspace(-self.max_wrist_turn_left, self.max_wrist_turn, self.turn_candidates)
         separation = np.abs((turns - phi + np.pi) % (2 * np.pi) - np.pi)
-        cost = np.abs(separation - np.radians(self.p.handle_clearance_deg)) + 0.1 * np.abs(turns)
-        cost[separation < np.radians(45.0)] += 10.0
+        miss = np.abs(separation - np.radians(self.p.handle_clearance_deg))
+        cost = miss + self.straight_wrist_cost * np.abs(turns)
+        cost[separation < np.radians(self.min_handle_clearance_deg)] += self.handle_penalty
         return float(turns[np.argmin(cost)])
 
     def align_to_object(self) -> None:
@@ -232,20 +259,20 @@ class NutAssemblyExpert(TopPinchExpert):
     def dropped(self) -> bool:
         """The nut fell out of the hand on the way: it lies far below the hand (the hand goes back for it)."""
         gap = self.sim.eef_pose_base()[0][2] - self.nut_centre()[2]
-        return gap > 0.15 and self.retries < self.max_retries
+        return gap > self.drop_gap and self.retries < self.max_retries
 
     @property
     def release_pose(self) -> np.ndarray:
-        return hand_pose(-0.8, self.p.grasp_thumb)
+        return hand_pose(self.release_fingers, self.p.grasp_thumb)
 
     def hole_point(self) -> np.ndarray:
         """Where the hole's axis crosses the height of the peg top: the point to put on the peg axis.
 
-        A lifted nut hangs tilted (7-12 degrees from the ring pinch, 15-40 from the old handle pinch); lined
-        up by its centre it meets the peg top off-centre and wedges, lined up by its axis it slides on."""
+        A lifted nut hangs tilted (7-12 degrees from the ring pinch); lined up by its centre it meets the peg
+        top off-centre and wedges, lined up by its axis it slides on."""
         centre = self.nut_centre()
         axis = self.object_rotation_base()[:, 2]
-        if abs(axis[2]) < 0.5:  # hanging past 60 degrees: no sensible axis point
+        if abs(axis[2]) < self.min_axis_vertical:  # hanging past 60 degrees: no sensible axis point
             return centre
         return centre + (PEG_TOP_Z - centre[2]) / axis[2] * axis
 
@@ -284,27 +311,32 @@ class NutAssemblyExpert(TopPinchExpert):
             self.turn_wrist_towards(0.0)
             nut, peg = self.hole_point(), self.peg()
             off = float(np.linalg.norm(nut[:2] - peg[:2]))
-            if phase == "move" and self._dist < 0.015 and self.t_phase > 3 and self.wrist_yaw == 0.0:
+            started = self.t_phase > self.min_phase_steps
+            if phase == "move" and self._dist < self.place_tolerance and started and self.wrist_yaw == 0.0:
                 self.goto("align")
-            elif phase == "align" and off < 0.006 and self.t_phase > 3:
+            elif phase == "align" and off < self.align_tolerance and started:
                 self.goto("lower")
-            return self.over_peg(carry, track=0.1 if phase == "align" else 0.0), self.hold_pose
+            return self.over_peg(carry, track=self.track_gain if phase == "align" else 0.0), self.hold_pose
         if phase == "lower":
-            target = self.over_peg(self.table_nut_z + 0.01, track=0.1)
+            target = self.over_peg(self.table_nut_z + self.lower_target_clearance, track=self.track_gain)
             nut_z = self.nut_centre()[2]
             self.nut_z_log.append(nut_z)
-            stalled = self.t_phase > 20 and self.nut_z_log[-15] - nut_z < 0.003
-            if (nut_z < PEG_TOP_Z - p.release_depth or stalled) and self.t_phase > 3:
+            stalled = (
+                self.t_phase > self.stall_check_steps
+                and self.nut_z_log[-self.stall_window] - nut_z < self.stall_drop
+            )
+            if (nut_z < PEG_TOP_Z - p.release_depth or stalled) and self.t_phase > self.min_phase_steps:
                 self.goto("release")
             return target, self.hold_pose
         if phase == "release":
-            hand = closing(self.hold_pose, self.release_pose, self.t_phase / 10, "linear")
-            if self.t_phase >= 15:
+            hand = closing(self.hold_pose, self.release_pose, self.t_phase / self.release_steps, "linear")
+            if self.t_phase >= self.release_wait_steps:
                 self.goto("retreat")
             return self.release_at, hand
         # retreat: back toward the robot and up, off the ring
-        back = np.array([-0.03, 0.0, 0.03]) if self.t_phase < 15 else np.array([-0.08, 0.0, 0.12])
+        first = self.t_phase < self.retreat_back_steps
+        back = np.array(self.retreat_back) if first else np.array(self.retreat_up)
         held_off = self.first_success is not None and self.steps - self.first_success >= p.hold_after_success
-        if held_off and self.t_phase >= 10:
+        if held_off and self.t_phase >= self.retreat_min_steps:
             self.done = True
         return self.retreat_from + back, self.release_pose

@@ -7,49 +7,35 @@ with the fingers pitched down; every episode samples its own style (`PickPlacePa
 offsets and speed, tilt, pitch, pre-shape, grasp pose, closing delay/duration/profile, squeeze, carry
 speed and height, place point, wrist turn, release.
 
-Measured facts it relies on (robosuite 1.5.2, 30 Hz, torso yaw 0.6 / pitch 0.85 as for Lift; throwaway
-servo and episode scripts, not kept):
+Facts it relies on (robosuite 1.5.2, 30 Hz, torso yaw 0.6 / pitch 0.85 as for Lift); the measurements
+behind them: `benchmarks/experts_history.md`.
 - Scene, base frame (`robot0_base` at world (-0.30, -0.10, 0.95) for the bins arena): the can (radius
   0.025, top 0.04 above and bottom 0.06 below its centre, ~0.02 kg) rests with its centre at z -0.09 in
   bin1, x 0.28..0.52, y -0.32..0.02. Its target is the +x/+y compartment of bin2: walls at x 0.40 / 0.60
   and y 0.38 / 0.63; all walls top out at z -0.05. Success = the can's centre inside that quadrant, below
   z -0.05, the grip site > 4.2 cm from it. Between the bins stand bin1's +y wall (y 0.10) and bin2's -y
   wall (y 0.13); bin1's far wall is at x 0.59.
-- Reach (servo tests): palm down with the fingers level, the near row of bin1 (x 0.28) is out of reach (3-12
-  cm short, 8-22 degrees of orientation error, wrist at its limits); pitching the fingers down by 20-40
-  degrees about the base y axis brings every can position within 1 cm. bin2's compartment is out of reach
-  for the grip site itself (the right shoulder roll sits at its limit toward the midline), but the can hangs
-  ~12 cm ahead of the grip site along the fingers: turning the wrist 45-90 degrees toward +y (fingers
-  level) carries the can's centre to (0.47..0.50, 0.44..0.48), within 1 cm. With the fingers pitched down,
-  the low place (can 1.5 cm above the floor) was 4-16 cm out of reach, so the can is dropped from ~6 cm:
-  the compartment's walls keep it in.
-- Grasp: the cube's pinch (grip 8 cm above the can's centre) holds the can by its top rim (thumb above the
-  rim) and lets it slide out within ~3 s; 4 cm above the centre, 12 cm behind, the pinch closes across the
-  can's upper half, the can tilting 20-40 degrees in the hand. Driving the fingers on toward the grasp pose
-  keeps them curling and rolls the can out (3 of 4 seeds lost it in a 3 s swaying hold); holding them at
-  where the can stopped them plus ~0.15 rad kept it (4 of 4). The descent rarely reaches its grasp point
-  within 1 cm (fingertips on the can), so it closes at the 30-step cap. How high the grip site pinches
-  (seeds 0-49, open hand / ready hand): 3.7-4.3 cm above the centre 33 / 34 of 50, 3.0-3.6 cm 36, 2.7-3.3 cm
-  43 / 42, 2.4-3.0 cm 40 / 46, 1.8-2.4 cm 34; lower, the pinch closes nearer the can's middle and fewer cans
-  tip out of the hand in the carry.
-- Carry: OSC realises only part of each delta; the far-off carry target trailed 5-8 cm and sagged 3-5 cm, the
-  tilted can catching the walls between the bins. A set-point gliding at 8-12 mm/step (slowed while the hand
-  lags), a stiffer servo integrating from 8 cm out and the can pulled in to x <= 0.45 before the carry fix
-  most of that. The carry height matters most: with the can's bottom 9-12 cm above the walls, the hand stalled
-  for up to ~60 steps at the start of carries from bin1's far half (the forearm touching the upper arm
-  meanwhile; not shown to be the cause), and 17 of the 18 cans at y < -0.18 failed (out of time or dropped);
-  5-7 cm above the walls, 9 of 18.
-- Release: in 9 of 50 seeds (6 with the earlier, higher pinch) the opened fingers cannot uncurl past the can,
-  which stays hooked in them and rose with a straight-up retreat; backing off 12 cm horizontally against the
-  fingers first lets the compartment's near wall strip it off (7 of those 9 then succeed; 4 of 6 before).
-
-Measured (seeds 0-49, `benchmarks/bench_experts.py`): 40/50 succeed, with the ready hand 44/50 (20 and 25
-on the same machine before the lower carry and the backing-off retreat, 33 and 34 before the pinch 2.5-3.2
-cm above the can's centre instead of 3.7-4.3). Remaining failures (open hand, traced): 5 drop the can in the
-carry (4 in bin1, 1 over bin2's other compartment after a regrasp), 2 hover in the pre-grasp to its cap
-(seeds 12 and 48: the hand starts with its open thumb between the bins' walls and does not rise; not
-understood) and then run out of time, 1 runs out of time in the carry after a regrasp, 1 knocks the can over
-and uses up its regrasps, 1 keeps it hooked in the fingers.
+- Reach: palm down with the fingers level, the near row of bin1 (x 0.28) is out of reach (the wrist at its
+  limits); pitching the fingers down by 20-40 degrees about the base y axis brings every can position within
+  1 cm. bin2's compartment is out of reach for the grip site itself (the right shoulder roll sits at its
+  limit toward the midline), but the can hangs ~12 cm ahead of the grip site along the fingers: turning the
+  wrist 45-90 degrees toward +y (fingers level) carries the can's centre into the compartment. With the
+  fingers pitched down the can cannot be set down low in the compartment, so it is dropped from ~6 cm: the
+  compartment's walls keep it in.
+- Grasp: the cube's pinch (grip site 8 cm above the can's centre) holds the can by its top rim and lets it
+  slide out; ~3 cm above the centre, 12 cm behind, the pinch closes across the can's upper half, the can
+  tilting 20-40 degrees in the hand, and the lower the pinch, the nearer the can's middle it closes and the
+  less the can tips out of the hand in the carry. Driving the fingers on toward the grasp pose keeps them
+  curling and rolls the can out; the hand holds them where the can stopped them plus a squeeze. The descent
+  rarely reaches its grasp point within 1 cm (fingertips on the can), so it closes at its 30-step cap.
+- Carry: OSC realises only part of each delta, so a far-off carry target trails and sags, and the tilted can
+  catches the walls between the bins: hence a set-point gliding at 8-12 mm/step (slowed while the hand
+  lags), a stiffer servo integrating from 8 cm out, and the can pulled in to x <= 0.45 before the carry.
+  With the can's bottom 9-12 cm above the walls the arm stalls at the start of carries from bin1's far half;
+  it is carried 5-7 cm above them.
+- Release: the opened fingers may not uncurl past the can, which stays hooked in them and would rise with a
+  straight-up retreat; backing off 12 cm horizontally against the fingers first lets the compartment's near
+  wall strip it off.
 """
 
 from __future__ import annotations
@@ -94,7 +80,7 @@ class PickPlaceParams(PinchParams):
     carry_speed: float = 0.01
     """Speed of the carry's set-point (m per control step)."""
     carry_clearance: float = 0.06
-    """Can bottom above the wall tops while carried (m); 9-12 cm made the carry stall (module docstring)."""
+    """Can bottom above the wall tops while carried (m); much higher, the arm stalls (module docstring)."""
     place_xy: tuple[float, float] = (0.485, 0.485)
     """Where the can's centre is put down in bin2's compartment (base x, y)."""
     place_yaw_deg: float = 65.0
@@ -156,6 +142,27 @@ class PickPlaceCanExpert(TopPinchExpert):
         "release": 40,
         "retreat": 60,
     }
+    grasp_kp = 1.0
+    """Servo gain outside free-space travel (the servo's default)."""
+    grasp_integral_zone = 0.03
+    """Servo integral zone (m) outside free-space travel (the servo's default)."""
+    travel_max_step = 0.05
+    """Servo step cap (m per control step) in free-space travel: the carry and the retreat."""
+    travel_integral_zone = 0.08
+    """Servo integral zone (m) in free-space travel: integrating from farther out keeps the carried can from
+    sagging below its path, under the wall tops."""
+    lag_distance = 0.04
+    """Servo error (m) above which the hand counts as lagging the carry's set-point."""
+    lag_slowdown = 0.25
+    """Fraction of the carry speed the set-point glides at while the hand lags."""
+    turn_path_fraction = 0.8
+    """Fraction of the carry path by which the wrist has turned to the place orientation."""
+    place_tolerance = 0.015
+    """Servo position error (m) at which the carry and the lowering count as arrived."""
+    release_hold_steps = 8
+    """Control steps the hand stays put after the fingers have opened, before the retreat."""
+    retreat_settle_steps = 10
+    """Control steps after the strip-off, at the retreat's height, before the episode may end."""
 
     def __init__(self, sim: DexSim, params: PickPlaceParams):
         super().__init__(sim, params)
@@ -173,16 +180,15 @@ class PickPlaceCanExpert(TopPinchExpert):
     def goto(self, phase: str) -> None:
         super().goto(phase)
         # Free-space travel gets a stiffer, faster servo: OSC realises only part of each delta, so at kp 1
-        # the hand trails its set-point by ~6x the step and the 400-step horizon ran out (measured).
+        # the hand trails its set-point by ~6x the step, too slow for the task's horizon.
         fast = phase in ("move", "retreat")
-        self.servo.kp = self.p.travel_gain if fast else 1.0
-        self.servo.max_step = 0.05 if fast else self.p.max_step
+        self.servo.kp = self.p.travel_gain if fast else self.grasp_kp
+        self.servo.max_step = self.travel_max_step if fast else self.p.max_step
         # and integrates from farther out, or the carried can sags ~3 cm below the path (under the wall tops)
-        self.servo.integral_zone = 0.08 if fast else 0.03
+        self.servo.integral_zone = self.travel_integral_zone if fast else self.grasp_integral_zone
         if phase == "lift":
             # Hold the fingers where the can stopped them, plus a squeeze: left driving toward the grasp pose,
-            # the low-gain fingers keep curling and roll the round can out of the pinch (measured: 3 of 4
-            # seeds lost it within 3 s of a swaying hold; with the hold 4 of 4 kept it)
+            # the low-gain fingers keep curling and roll the round can out of the pinch
             self.hold_pose = self.hold_where_stopped(self.p.squeeze)
         if phase == "move":  # the can's actual place in the hand (hand frame), not the nominal one
             pos, r = self.sim.eef_pose_base()
@@ -206,42 +212,52 @@ class PickPlaceCanExpert(TopPinchExpert):
         p, phase = self.p, self.phase
         if phase == "lift":
             # up until the can's bottom clears the walls, pulled in from bin1's far wall: the carried can
-            # tilts and swings out along the fingers as the wrist turns (measured: it caught the far wall)
+            # tilts and swings out along the fingers as the wrist turns, and would catch the far wall
             pull_in = min(0.0, MAX_CARRY_X - self.anchor[0])
             return self.lift_to(g + np.array([pull_in, 0.0, self.carry_z - self.anchor[2]]), self.hold_pose)
         above = np.array([*p.place_xy, self.carry_z])
         if phase == "move":
             # A set-point gliding along the straight path at the carry speed and waiting for the hand when it
-            # lags (a far target makes OSC lag and sag: measured 5 cm down, the can hit bin1's wall); the
+            # lags (a far target makes OSC lag and sag by centimetres, and the can hits bin1's wall); the
             # wrist turns on the way, finishing a little before the end of the path.
             goal = self.grip_for(above, self.place_rot)
             left = goal - self.carrot
-            lagging = self._dist is None or self._dist > 0.04
-            speed = p.carry_speed * (0.25 if lagging else 1.0)
+            lagging = self._dist is None or self._dist > self.lag_distance
+            speed = p.carry_speed * (self.lag_slowdown if lagging else 1.0)
             self.carrot = self.carrot + left * min(1.0, speed / (np.linalg.norm(left) + 1e-9))
             total = np.linalg.norm(goal - self.move_from) + 1e-6
-            frac = np.clip((1.0 - np.linalg.norm(goal - self.carrot) / total) / 0.8, 0.0, 1.0)
+            frac = np.clip(
+                (1.0 - np.linalg.norm(goal - self.carrot) / total) / self.turn_path_fraction, 0.0, 1.0
+            )
             self.target_rot = self.turn(frac).as_matrix()
-            if np.allclose(self.carrot, goal) and self._dist is not None and self._dist < 0.015:
+            if (
+                np.allclose(self.carrot, goal)
+                and self._dist is not None
+                and self._dist < self.place_tolerance
+            ):
                 self.goto("lower")
             return self.carrot, self.hold_pose
         self.target_rot = self.place_rot
         release_at = np.array([*p.place_xy, self.rest_z + p.drop_height])
         down = self.grip_for(release_at, self.place_rot)
         if phase == "lower":
-            if self._dist is not None and self._dist < 0.015 and self.t_phase > 3:
+            if (
+                self._dist is not None
+                and self._dist < self.place_tolerance
+                and self.t_phase > self.min_phase_steps
+            ):
                 self.goto("release")
             return down, self.hold_pose
         release = hand_pose(p.release_fingers, p.grasp_thumb)
         if phase == "release":
             hand = closing(self.hold_pose, release, self.t_phase / p.release_steps, "linear")
-            if self.t_phase >= p.release_steps + 8:
+            if self.t_phase >= p.release_steps + self.release_hold_steps:
                 self.goto("retreat")
             return down, hand
         # retreat: back against the fingers' direction first, so the compartment's wall strips off a can still
         # hooked in the curled fingers (they cannot uncurl past it), then up, clear of the can and the walls
         stripping = self.t_phase < STRIP_STEPS
         target = self.retreat_from + self.strip + np.array([0.0, 0.0, 0.0 if stripping else p.retreat_height])
-        if not stripping and self._dist is not None and self._dist < 0.02:
-            self.done = self.done or self.t_phase > STRIP_STEPS + 10
+        if not stripping and self._dist is not None and self._dist < self.arrive_tolerance:
+            self.done = self.done or self.t_phase > STRIP_STEPS + self.retreat_settle_steps
         return target, release

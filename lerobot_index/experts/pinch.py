@@ -7,8 +7,8 @@ A grasp that slips on the lift is retried from above the object, up to twice; St
 dropped in the carry (a regrasp) and, once, for one that fell off cubeB after the release. Every episode
 samples its own approach offsets, speed, tilt, pre-shape, grasp pose and closing timing
 (`PinchParams.sample`), so the demonstrations vary like a person's would, and the hand's closing timing is
-what γ measures. Origin of the recipe: `shared/notes/gr1-scripted-expert.md` (measured at 20 Hz), re-tuned at
-30 Hz.
+what γ measures. Background: `shared/notes/gr1-scripted-expert.md` (written for 20 Hz control; the values
+here are for 30 Hz). The measurements behind the choices: `benchmarks/experts_history.md`.
 """
 
 from __future__ import annotations
@@ -37,12 +37,9 @@ class HandGrasp:
 
 
 HAND_GRASPS = {
-    # 5-seed grids at 30 Hz: x -0.105..-0.115, z +0.055..+0.065 all succeed; x <= -0.125 tips the cube
+    # grip site ~11 cm behind and ~6 cm above the cube's centre; from ~12.5 cm behind the pinch tips the cube
     "fdh6": HandGrasp(x=(-0.113, -0.107), z=(0.057, 0.063), fingers=(0.6, 0.75)),
-    # the Inspire's shorter fingers pinch lower and need less closure (the FDH-6 pose, z 0.06 and fingers
-    # 0.7, held 1 of 12). Seeds 0-49, open hand, z ranges: 0.026-0.033 37/50, 0.033-0.040 47/50, 0.036-0.042
-    # 41/50, 0.040-0.047 39/50 (the failures slip on the first lift, then run out of time on the regrasp);
-    # at z 0.033-0.040, x 3 mm forward 41/50, 6 mm back 43/50, fingers 0.4-0.55 45/50
+    # the Inspire's shorter fingers pinch lower and need less closure than the FDH-6's
     "inspire": HandGrasp(x=(-0.106, -0.099), z=(0.033, 0.040), fingers=(0.3, 0.45)),
 }
 
@@ -109,6 +106,24 @@ class TopPinchExpert:
     max_wrist_turn = np.radians(20.0)
     """Wider turns swing the grasp point sideways toward the edge of the arm's workspace."""
 
+    min_phase_steps = 3
+    """Control steps a phase runs before the servo error may end it: at first that error still measures the
+    previous phase's target."""
+    arrive_tolerance = 0.02
+    """Servo position error (m) at which the hand counts as at its target: the pre-grasp point, the top of
+    the lift."""
+    grasp_tolerance = 0.01
+    """Servo position error (m) at which the descent counts as at the grasp point, and the hand closes."""
+    shape_tolerance = 0.3
+    """Largest joint error (rad) of a hand that counts as shaped (`hand_shaped`): the low-gain thumb bend
+    settles ~0.23 rad short of its command under gravity."""
+    still_speed = 0.01
+    """Fastest hand joint motion (rad per control step) at which the closing fingers count as stopped."""
+    slip_check_steps = 12
+    """Control steps into the lift after which an object still at its grasp height counts as slipped."""
+    min_lift = 0.01
+    """Rise (m) of the object above where it was grasped that counts as lifted with the hand."""
+
     phase_order: ClassVar[tuple[str, ...]] = ("pre", "descend", "close_wait", "settle", "lift")
     ends_on_timeout = False
     """Lift keeps holding the object up to the horizon; Stack is over once its retreat overruns."""
@@ -170,12 +185,12 @@ class TopPinchExpert:
     def grasp_target(self) -> np.ndarray:
         return self.anchor + self.yaw @ np.asarray(self.p.grasp_offset)
 
-    def hand_shaped(self, pose: np.ndarray, tolerance: float = 0.3) -> bool:
-        """The hand's joints are within `tolerance` (rad) of `pose`.
+    def hand_shaped(self, pose: np.ndarray, tolerance: float | None = None) -> bool:
+        """The hand's joints are within `tolerance` (rad; default `shape_tolerance`) of `pose`.
 
-        Descending before the thumb has turned and bent under the palm drives its tip onto the object's top
-        (the descent then stalls, measured). The low-gain thumb bend settles ~0.23 rad short of its command
-        under gravity, hence the loose tolerance."""
+        Descending before the thumb has turned and bent under the palm drives its tip onto the object's top,
+        and the descent stalls there."""
+        tolerance = self.shape_tolerance if tolerance is None else tolerance
         error = self.sim.hand_qpos() - self.sim.hand.normalized_to_joints(pose)
         return bool(np.abs(error).max() < tolerance)
 
@@ -183,7 +198,7 @@ class TopPinchExpert:
         """Hand action that holds the joints where the object stopped them, plus `squeeze` (rad).
 
         Left driving toward the grasp pose, the low-gain fingers keep curling and roll a round object out of
-        the pinch (measured: PickPlaceCan's can, NutAssemblyRound's ring)."""
+        the pinch (PickPlaceCan's can, NutAssemblyRound's ring)."""
         q = self.sim.hand_qpos() + squeeze
         return np.clip(self.sim.hand.joints_to_normalized(q), -1.0, 1.0)
 
@@ -206,12 +221,15 @@ class TopPinchExpert:
             self.anchor = self.object_base()  # follow the object until the descent; then never chase it
             g = self.grasp_target()
             target = g + np.array([*p.approach_detour, p.pre_height])
-            if dist is not None and dist < 0.02 and self.t_phase > 3 and self.hand_shaped(self.pre_shape):
+            arrived = (
+                dist is not None and dist < self.arrive_tolerance and self.t_phase > self.min_phase_steps
+            )
+            if arrived and self.hand_shaped(self.pre_shape):
                 self.goto("descend")
             return target, self.pre_shape
         g = self.grasp_target()
         if phase == "descend":
-            if dist is not None and dist < 0.01 and self.t_phase > 3:
+            if dist is not None and dist < self.grasp_tolerance and self.t_phase > self.min_phase_steps:
                 self.goto("close_wait")
             return g, self.pre_shape
         if phase == "close_wait":
@@ -221,8 +239,8 @@ class TopPinchExpert:
             return g, closing(self.pre_shape, self.grasp_pose, progress, p.profile)
         if phase == "settle":
             # Lifting while the fingers still close lets them push the object against the thumb and out of
-            # the hand (measured: 3 of 50 Lift seeds dropped the cube this way with a fixed settle time).
-            if self.hand_speed() > 0.01:
+            # the hand: the settle is counted from when they have stopped.
+            if self.hand_speed() > self.still_speed:
                 self.still_steps = 0
             self.still_steps += 1
             if self.still_steps >= p.settle_steps:
@@ -242,14 +260,22 @@ class TopPinchExpert:
         is up at `target`, the "move" phase follows."""
         if self.lost_grasp():
             return self.regrasp()
-        if self._dist is not None and self._dist < 0.02 and self.t_phase > 3:
+        if (
+            self._dist is not None
+            and self._dist < self.arrive_tolerance
+            and self.t_phase > self.min_phase_steps
+        ):
             self.goto("move")
         return target, hand
 
     def lost_grasp(self) -> bool:
         """The hand is well on its way up but the object stayed behind: it slipped, or was never held."""
         lifted = self.object_base()[2] - self.anchor[2]
-        return self.t_phase > 12 and lifted < 0.01 and self.retries < self.max_retries
+        return (
+            self.t_phase > self.slip_check_steps
+            and lifted < self.min_lift
+            and self.retries < self.max_retries
+        )
 
     def regrasp(self) -> tuple[np.ndarray, np.ndarray]:
         """Open and go around again from above the object's new place, as a person would."""
@@ -304,51 +330,16 @@ def level_rotation(object_rot: np.ndarray, max_angle: float) -> np.ndarray:
 class StackExpert(TopPinchExpert):
     """Lift cubeA, carry it over cubeB, lower, release, retreat; done once the stack stands on its own.
 
-    The pinch holds cubeA pitched (6-37 degrees at the start of the carry, seeds 0-49), and pressed onto
-    cubeB it pitched further (about 20 degrees when the hand opened: rendered, it sat on one edge); the carry
-    turns the hand to keep the cube level (`level_held_cube`; 1-10 degrees left at the release). Seeds 0-99,
-    open hand: 55/100 with the levelling, 48/100 without (0-49: 29 vs 26, 50-99: 26 vs 22); falls from cubeB
-    in the release or the retreat 30 -> 19, drops in the carry 8 -> 10 (mostly the same seeds); the ready
-    hand, seeds 0-49: 36/50 (was 32/50).
-
-    Then the release: with the cube set down centred on cubeB, the thumb, its rotation at its joint limit,
-    pressed cubeA's near face forward (traced, seed 24: 50 N, and 15-25 N after the fingers had opened), slid
-    it forward and tipped it onto cubeB's far edge, and it fell off once the thumb let go in the retreat. The
-    hand now backs off 6 mm while it opens (`release_backoff`): seeds 0-99 61/100 (0-49: 31, 50-99: 30; 10
-    fixed, 4 broken), ready hand 39/50. Not kept, on 10 falling and 10 stacking seeds of 0-49: 12 mm (12/20;
-    6 mm 13/20), the thumb held where the cube stopped it (12/20), that and released 6 mm higher (10/20); the
-    fingers opened over 24 or 6 steps instead of 12 (12/20, 11/20).
-
-    Recovery, as a person would: a cube dropped in the carry or the lowering (`dropped`) is picked up again
-    (a regrasp, up to `max_retries` in all), and one that fell off cubeB in the release or the retreat is
-    picked up and stacked again once (`max_restacks`). With the 300-step horizon these second tries ran out of
-    time (seeds 0-49: 33/50, every failure at the horizon); Stack's horizon is now 500 steps (tasks.py).
-    Seeds 0-49, traced to 600 steps: open hand 30/50 stacked by step 300, 41 by 500, 44 by 600; ready hand
-    34, 42, 46. The 6 open-hand seeds not stacked by 600 steps had used up both regrasps. At 500 steps:
-    seeds 0-49 41/50 (was 31), 50-99 38/50 (was 30), ready hand 46/50 (was 39).
-
-    What most failures shared before the recovery (seeds 0-49, the back-off in): the hand touches cubeB before
-    the carry in 26 seeds, of which 15 fail, against 4 of the 24 others. cubeB stands within 5-10 cm of cubeA
-    there: in front of it the fingers' middle links close onto it, behind it the thumb, beside it the little
-    finger (in the grasp; 14 seeds also brushed it on the approach). Approaching from 5 cm higher (all seeds:
-    28/50; only where cubeB is near the path: 14 touching seeds 6 -> 5) removed the approach contacts, not the
-    grasp ones; pinching 1 cm further back where cubeB stands in front touched it less, but stacked 62/100
-    against 61.
-
-    Before the levelling, where the 24 failures of seeds 0-49 (open hand, 26/50) happened, traced: 15 had
-    cubeA on cubeB (within 2.5 cm) when the hand opened and lost it in the release (6: the uncurling fingers
-    push or tip it off) or the retreat (9: the thumb, pressing on cubeA's side face or its top, stays in
-    contact and drags it along); 4 dropped cubeA in the carry or the lowering; 4 used up their regrasps; 1
-    ran out of time. Tried over seeds 0-49 (open hand) and not kept: the hand pressed 2 cm lower while it
-    opens, then a retreat of (-3, 0, +4) cm first: 31/50, but with the ready hand 25/50 (from 32), a trade;
-    added to it, tracking cubeA's in-hand offset while aligning over cubeB 23-27/50, lowering to within 4 mm
-    29/50, the thumb opening with the fingers 23-29/50; the thumb swung out sideways at the release, 7 of 23
-    seeds the base solved 8 of. Later, against the same 26/50: released 2 or 7 mm higher 27/50 each; the
-    thumb relaxed 0.3 rad from where the cube stopped it 21/50; a retreat along the hand-cube contact
-    normals 24/50, up first 20 of 45 seeds, forward first 4 of 42 (both stopped early); the wrist's yaw
-    turn allowed to 35 degrees clockwise 25 of 48; the cube's quarter-turn folded to [-25, 65) degrees 28
-    of 49. Outcomes are chaotic in the contacts: each variant fixes some seeds and breaks others (the
-    levelling: 15 fixed, 8 broken)."""
+    - Carry: the pinch holds cubeA pitched, and a cube set down pitched lands on one edge; the hand turns to
+      hang it level (`level_held_cube`), so that it is set down flat and centred on cubeB.
+    - Release: the fingers open part way (`release_pose`) while the hand backs off (`release_backoff`): the
+      thumb, its rotation at its joint limit, presses cubeA's near face forward, and once the fingers no
+      longer hold the cube against it, it would slide the cube onto cubeB's far edge and tip it off.
+    - Retreat: back first, pulling the thumb off cubeA's near face, then back and up.
+    - Recovery, as a person would: a cube dropped in the carry or the lowering (`dropped`) is picked up again
+      (a regrasp, up to `max_retries` in all), and one that fell off cubeB in the release or the retreat is
+      picked up and stacked again once (`max_restacks`). Stack's horizon leaves time for these second tries.
+    """
 
     phase_order = (*TopPinchExpert.phase_order, "move", "lower", "release", "retreat")
     ends_on_timeout = True
@@ -361,7 +352,8 @@ class StackExpert(TopPinchExpert):
         "retreat": 60,
     }
     max_level_turn = np.radians(35.0)
-    """Largest turn of the hand that levels the held cube (it pitched up to 37 degrees in the pinch)."""
+    """Largest turn of the hand that levels the held cube (the pinch holds it pitched by up to ~37
+    degrees)."""
     release_steps = 12
     """Control steps over which the fingers open at the release."""
     release_backoff = 0.006
@@ -369,6 +361,30 @@ class StackExpert(TopPinchExpert):
     max_restacks = 1
     """Times the hand goes back for a cube that fell off cubeB after the release (separate from the regrasps
     of a cube that slipped in the lift or was dropped in the carry)."""
+    carry_height = 0.09
+    """cubeA's centre above cubeB's centre while it is carried over cubeB (m): 4.5 cm above contact."""
+    place_tolerance = 0.015
+    """Servo position error (m) at which the hand counts as over cubeB, and the lowering begins."""
+    lower_tolerance = 0.008
+    """Servo position error (m) at which cubeA counts as set down on cubeB, and the hand opens."""
+    drop_margin = 0.005
+    """How far (m) cubeA's centre must be below cubeB's top to count as dropped."""
+    release_fingers = -0.8
+    """Finger command (robosuite hand action) of the release pose: open only part way, as straight fingers
+    would sweep forward and push cubeA off cubeB."""
+    release_open_tolerance = 0.35
+    """Largest joint error (rad) of a hand that counts as opened at the release: still curled, any retreat
+    drags cubeA along."""
+    retreat_back = (-0.05, 0.0, 0.015)
+    """First target of the retreat (m, base frame, from where the hand opened): back, off cubeA's near
+    face."""
+    retreat_back_steps = 15
+    """Control steps of that first target."""
+    retreat_up = (-0.07, 0.0, 0.12)
+    """Second target of the retreat (m, from where the hand opened): back and up, clear of the stack."""
+    retreat_steps = 40
+    """Control steps into the retreat at which the stack is checked: standing, the episode ends; fallen,
+    the hand goes back for cubeA (`max_restacks`)."""
 
     def __init__(self, sim: DexSim, params: PinchParams):
         super().__init__(sim, params)
@@ -383,7 +399,7 @@ class StackExpert(TopPinchExpert):
 
     @property
     def release_pose(self) -> np.ndarray:
-        return hand_pose(-0.8, self.p.grasp_thumb)
+        return hand_pose(self.release_fingers, self.p.grasp_thumb)
 
     def level_held_cube(self) -> None:
         """Turn the hand so the cube in it hangs level, and re-measure where the cube sits in the hand (the
@@ -400,7 +416,7 @@ class StackExpert(TopPinchExpert):
         """cubeA fell out of the hand in the carry or the lowering: its centre is below cubeB's top (it lies
         on the table or leans on cubeB; held, or set on cubeB, it is well above)."""
         cube_b_top = self.cube_b()[2] + self.sim.env.cubeB.size[2]
-        return self.object_base()[2] < cube_b_top - 0.005 and self.retries < self.max_retries
+        return self.object_base()[2] < cube_b_top - self.drop_margin and self.retries < self.max_retries
 
     def after_grasp(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, phase = self.p, self.phase
@@ -412,29 +428,32 @@ class StackExpert(TopPinchExpert):
             self.level_held_cube()
         above_b = self.cube_b() + self.in_hand
         if phase == "move":
-            if self._dist < 0.015 and self.t_phase > 3:
+            if self._dist < self.place_tolerance and self.t_phase > self.min_phase_steps:
                 self.goto("lower")
-            return above_b + np.array([0.0, 0.0, 0.09]), self.grasp_pose
+            return above_b + np.array([0.0, 0.0, self.carry_height]), self.grasp_pose
         if phase == "lower":
-            if self._dist < 0.008 and self.t_phase > 3:
+            if self._dist < self.lower_tolerance and self.t_phase > self.min_phase_steps:
                 self.goto("release")
             return above_b + np.array([0.0, 0.0, p.place_height]), self.grasp_pose
         if phase == "release":
             opened = min(1.0, self.t_phase / self.release_steps)
             # open only part way: straight fingers would sweep forward and push cubeA off cubeB
             hand = closing(self.grasp_pose, self.release_pose, opened, "linear")
-            # The thumb presses cubeA's near face forward (traced: 20-50 N); once the fingers no longer hold
-            # the cube against it, it slid the cube forward and tipped it onto cubeB's far edge. Backing the
-            # hand off as the fingers open relieves it.
+            # The thumb presses cubeA's near face forward; once the fingers no longer hold the cube against
+            # it, it would slide the cube forward and tip it onto cubeB's far edge. Backing the hand off as
+            # the fingers open relieves it.
             backed_off = np.array([-self.release_backoff * opened, 0.0, p.place_height])
             # wait for the fingers to uncurl: still curled, any retreat drags cubeA along
-            if self.t_phase >= self.release_steps and self.hand_shaped(self.release_pose, tolerance=0.35):
+            if self.t_phase >= self.release_steps and self.hand_shaped(
+                self.release_pose, tolerance=self.release_open_tolerance
+            ):
                 self.goto("retreat")
             return above_b + backed_off, hand
         # retreat: back first, pulling the under-palm thumb off cubeA's near face, then back and up. Straight
-        # up lifted cubeA's far edge with the fingertips and tipped it off (measured: 10/20 seeds vs 6/20).
-        back = np.array([-0.05, 0.0, 0.015]) if self.t_phase < 15 else np.array([-0.07, 0.0, 0.12])
-        if self.t_phase >= 40:
+        # up would lift cubeA's far edge with the fingertips and tip it off.
+        first = self.t_phase < self.retreat_back_steps
+        back = np.array(self.retreat_back) if first else np.array(self.retreat_up)
+        if self.t_phase >= self.retreat_steps:
             if not self.sim.is_success() and self.restacks < self.max_restacks:
                 # it fell off cubeB in the release or the retreat: pick it up again from where it lies
                 self.restacks += 1

@@ -5,7 +5,7 @@ The ground floor of the project: it imports neither the policy nor the envs. The
 """
 
 from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, IntentBounds
-from lerobot_index.intent.calibration import ALL_TASKS, INTENT_META_FILE, IntentCalibration
+from lerobot_index.intent.calibration import ALL_TASKS, APERTURE_KEY, GAMMA_KEY, IntentCalibration
 from lerobot_index.intent.hand_models import (
     FINGER_ORDER,
     HAND_SPECS,
@@ -18,11 +18,12 @@ from lerobot_index.intent.hand_models import (
 
 __all__ = [
     "ALL_TASKS",
+    "APERTURE_KEY",
     "DEFAULT_HIGH_PERCENTILE",
     "DEFAULT_LOW_PERCENTILE",
     "FINGER_ORDER",
+    "GAMMA_KEY",
     "HAND_SPECS",
-    "INTENT_META_FILE",
     "HandModel",
     "HandSpec",
     "IntentBounds",

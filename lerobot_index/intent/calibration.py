@@ -1,6 +1,10 @@
-"""Per-task γ calibration of one embodiment, and its home in a dataset: `meta/index_intent.json`.
+"""Per-task γ calibration of one embodiment, and its home in a dataset: the `index.gamma` feature's entry
+in `meta/info.json` (`features["index.gamma"]["info"]["index.calibration"]`).
 
-The same numbers live in the γ processor step's saved state, so a checkpoint carries them too.
+The calibration defines that column, so it lives with it: LeRobot's dataset tools (`lerobot-edit-dataset`:
+delete episodes, split, merge, ...) copy a feature's entry with the feature, where a file of ours in `meta/`
+would be dropped. The same numbers live in the γ processor step's saved state, so a checkpoint carries them
+too.
 """
 
 from __future__ import annotations
@@ -14,7 +18,12 @@ import numpy as np
 
 from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, IntentBounds
 
-INTENT_META_FILE = "meta/index_intent.json"
+GAMMA_KEY = "index.gamma"
+"""Dataset feature: γ of the frame's commanded hand pose, (1,) float32."""
+APERTURE_KEY = "index.aperture"
+"""Dataset feature: the commanded hand pose's virtual aperture in metres, (1,) float32."""
+CALIBRATION_INFO_KEY = "index.calibration"
+"""Key of the calibration in the `index.gamma` feature's `info` (meta/info.json)."""
 ALL_TASKS = "*"
 """Key of the bounds pooled over every task: the fallback for a task the calibration has not seen."""
 
@@ -57,19 +66,33 @@ class IntentCalibration:
         source: str = "demonstrations",
         aperture: str = "unsigned",
     ) -> IntentCalibration:
-        """Percentile bounds per task, plus pooled `"*"` bounds, from the commanded-hand apertures."""
-        bounds = {
-            task: IntentBounds.from_apertures(d, low_percentile, high_percentile)
-            for task, d in apertures_by_task.items()
-        }
+        """Percentile bounds per task, plus pooled `"*"` bounds, from the commanded-hand apertures. A task
+        whose hand (nearly) never moves has no range of its own and takes the pooled bounds; a dataset whose
+        hand never moves at all cannot be calibrated (ValueError)."""
         pooled = np.concatenate([np.ravel(d) for d in apertures_by_task.values()])
-        bounds[ALL_TASKS] = IntentBounds.from_apertures(pooled, low_percentile, high_percentile)
+        try:
+            bounds = {ALL_TASKS: IntentBounds.from_apertures(pooled, low_percentile, high_percentile)}
+        except ValueError as err:
+            raise ValueError(
+                f"γ cannot be calibrated: the commanded hand aperture of the {source} spans no range "
+                f"between its p{low_percentile:g} and p{high_percentile:g} ({err}); give explicit bounds"
+            ) from err
+        pooled_for = []
+        for task, d in apertures_by_task.items():
+            try:
+                bounds[task] = IntentBounds.from_apertures(d, low_percentile, high_percentile)
+            except ValueError:  # degenerate: the hand held still in this task's frames
+                bounds[task] = bounds[ALL_TASKS]
+                pooled_for.append(task)
+        bounds[ALL_TASKS] = bounds.pop(ALL_TASKS)  # last, as the fallback entry
         method = (
             f"percentiles: d_min = p{low_percentile:g}, d_max = p{high_percentile:g} of the {aperture} "
             f"virtual aperture of the commanded hand pose over all frames of each task's {source}"
         )
-        counts = {task: int(np.size(d)) for task, d in apertures_by_task.items()}
-        return cls(hand, embodiment, bounds, method, hand_slice, aperture, {"frames_per_task": counts})
+        extra = {"frames_per_task": {task: int(np.size(d)) for task, d in apertures_by_task.items()}}
+        if pooled_for:
+            extra["pooled_bounds_for"] = pooled_for  # the hand held still: no range of their own
+        return cls(hand, embodiment, bounds, method, hand_slice, aperture, extra)
 
     def to_dict(self) -> dict:
         return {
@@ -94,20 +117,38 @@ class IntentCalibration:
             extra=data.get("extra", {}),
         )
 
-    def save(self, dataset_root: str | Path) -> Path:
-        path = Path(dataset_root) / INTENT_META_FILE
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-        return path
+    def feature_info(self) -> dict:
+        """The `info` entry of the `index.gamma` feature that carries this calibration."""
+        return {CALIBRATION_INFO_KEY: self.to_dict()}
+
+    @classmethod
+    def from_features(cls, features: Mapping[str, dict], dataset: str) -> IntentCalibration | None:
+        """The calibration of a dataset's γ column from its features (`meta/info.json`); None when the
+        dataset has no `index.gamma`. A γ column without its calibration is an error: γ's meaning is lost."""
+        if GAMMA_KEY not in features:
+            return None
+        data = (features[GAMMA_KEY].get("info") or {}).get(CALIBRATION_INFO_KEY)
+        if data is None:
+            raise ValueError(
+                f"{dataset}: field '{GAMMA_KEY}' has no γ calibration (meta/info.json, "
+                f"features['{GAMMA_KEY}']['info']['{CALIBRATION_INFO_KEY}']); re-annotate the dataset with "
+                "`lerobot-index annotate` to write it"
+            )
+        try:
+            return cls.from_dict(data)
+        except (KeyError, ValueError, TypeError) as err:
+            raise ValueError(f"{dataset}: field '{GAMMA_KEY}': invalid γ calibration ({err})") from err
 
     @classmethod
     def load(cls, dataset_root: str | Path) -> IntentCalibration:
-        path = Path(dataset_root) / INTENT_META_FILE
+        """The calibration of the dataset at `dataset_root` (its `meta/info.json`)."""
+        path = Path(dataset_root) / "meta" / "info.json"
         if not path.is_file():
-            raise FileNotFoundError(
-                f"{path} not found: annotate the dataset (`lerobot-index annotate`) or pass bounds explicitly"
+            raise FileNotFoundError(f"{path} not found: {dataset_root} is not a LeRobotDataset")
+        calibration = cls.from_features(json.loads(path.read_text())["features"], str(dataset_root))
+        if calibration is None:
+            raise ValueError(
+                f"{dataset_root}: the dataset has no '{GAMMA_KEY}' column; annotate it with "
+                "`lerobot-index annotate`"
             )
-        try:
-            return cls.from_dict(json.loads(path.read_text()))
-        except (KeyError, ValueError, TypeError) as err:
-            raise ValueError(f"{path}: invalid γ calibration ({err})") from err
+        return calibration

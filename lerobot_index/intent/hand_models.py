@@ -1,8 +1,9 @@
 """Dexterous hand models: actuated joints, joint coupling, batched fingertip FK and the virtual aperture.
 
 A hand is described by a `HandSpec` (plain data, one registry entry per hand) and turned into a `HandModel`,
-which reads robosuite's MJCF for the kinematics and the actuator ranges. Nothing here imports robosuite
-itself: the MJCF is located through the installed package's files, so this module stays cheap to import.
+which reads the hand's MJCF for the kinematics and the actuator ranges (a kinematics-only copy of
+robosuite's, shipped in `mjcf/`, so γ needs no robosuite installed). Nothing here imports robosuite, so
+this module stays cheap to import.
 
 Conventions (the data contract, design §3):
 - `q` is the hand part of the action, `action[..., 6:12]`: the 6 *actuated* joint angles in radians, in the
@@ -123,6 +124,27 @@ HAND_SPECS: dict[str, HandSpec] = {
 }
 
 
+KINEMATIC_MJCF_DIR = Path(__file__).with_name("mjcf")
+"""The hands' kinematics-only MJCFs shipped with the package (`kinematic_mjcf` of robosuite 1.5.2's files,
+MIT-licensed): γ needs no robosuite."""
+
+
+def kinematic_mjcf(xml: str) -> str:
+    """A hand MJCF with its meshes replaced by small spheres: the same bodies, joints, actuators and
+    frames, so the same forward kinematics, compiling without mesh files. The fingertips are fixed
+    offsets in each finger's last link (`HandSpec.fingertip_offsets`, measured on the meshes)."""
+    root = ET.fromstring(xml)
+    for asset in root.iter("asset"):
+        for mesh in list(asset.iter("mesh")):
+            asset.remove(mesh)
+    for geom in root.iter("geom"):
+        if geom.attrib.pop("mesh", None) is not None:
+            geom.set("type", "sphere")
+            geom.set("size", "0.002")
+    header = "<!-- Kinematics-only copy of robosuite 1.5.2's hand MJCF (MIT): meshes -> spheres. -->\n"
+    return header + ET.tostring(root, encoding="unicode") + "\n"
+
+
 def robosuite_grippers_dir() -> Path:
     """robosuite's gripper asset folder, found without importing robosuite (its import is slow and noisy)."""
     spec = importlib.util.find_spec("robosuite")
@@ -146,7 +168,7 @@ class HandModel:
 
     def __init__(self, spec: HandSpec, mjcf_dir: Path | None = None):
         self.spec = spec
-        self.mjcf_path = (mjcf_dir or robosuite_grippers_dir()) / spec.mjcf_file
+        self.mjcf_path = (mjcf_dir or KINEMATIC_MJCF_DIR) / spec.mjcf_file
         if not self.mjcf_path.is_file():
             raise FileNotFoundError(f"hand '{spec.name}': MJCF not found at {self.mjcf_path}")
         self._chains: dict[tuple[torch.dtype, torch.device], object] = {}
@@ -277,8 +299,7 @@ class HandModel:
         chain, frame_index = self._chain(t.dtype, t.device)
         offsets = torch.as_tensor(self.fingertip_offsets, dtype=t.dtype, device=t.device)
         tips = []
-        # pytorch-kinematics materialises a 4x4 per frame and sample: chunks keep that in cache (3x faster
-        # than one 100k batch on this CPU, measured in benchmarks/).
+        # pytorch-kinematics materialises a 4x4 per frame and sample: chunks keep that in cache.
         for flat in t.reshape(-1, n).split(FK_CHUNK):
             frames = chain.forward_kinematics(flat, frame_indices=frame_index)
             mats = torch.stack([frames[f].get_matrix() for f in self.fingertip_frames], dim=1)  # (N, 5, 4, 4)
