@@ -237,7 +237,6 @@ def set_phase(policy, phase: str) -> None:
     policy.config.stage = stage
     policy.train_stage.fill_(STAGE_CODES[stage])
     policy.train_step.fill_(policy.config.freeze_backbone_steps if phase == "stage1_vlm_unfrozen" else 0)
-    policy._apply_freeze()
 
 
 def set_checkpointing(policy, on: bool) -> bool:
@@ -255,7 +254,7 @@ def parameter_counts(policy) -> dict:
         "total": sum(p.numel() for p in params.values()),
         "lora": sum(p.numel() for n, p in params.items() if ".lora_" in n),
         "vlm": sum(p.numel() for p in policy.model.encoder_parameters()),
-        "trainable_vlm_frozen": sum(p.numel() for p in params.values() if p.requires_grad),
+        "trainable_vlm_frozen": sum(p.numel() for p in policy.trained_parameters()),
         "bfloat16": sum(p.numel() for p in params.values() if p.dtype == torch.bfloat16),
     }
 
@@ -307,7 +306,7 @@ def measure_training(policy, inputs: Inputs, args, device, report, save, deadlin
         optimizer = torch.optim.AdamW(
             policy.get_optim_params(), lr=policy.config.lr, weight_decay=policy.config.weight_decay
         )
-        results["trainable_params"] = sum(p.numel() for p in policy.parameters() if p.requires_grad)
+        results["trainable_params"] = sum(p.numel() for p in policy.trained_parameters())
         for bs in batch_sizes:
             key = f"batch_{bs}"
             if time.monotonic() > deadline:

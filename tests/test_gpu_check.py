@@ -6,6 +6,7 @@ import importlib.util
 import json
 from pathlib import Path
 
+import lerobot
 import pytest
 import torch
 
@@ -44,7 +45,7 @@ def test_smoke_run_writes_every_field(smoke):
     report, gpu_check = smoke
     assert report.keys() >= TOP_LEVEL
     assert report["status"] == "complete" and report["device"] == "cpu" and report["gpu"] is None
-    assert report["lerobot"] == "0.6.1" and report["commit"]
+    assert report["lerobot"] == lerobot.__version__ and report["commit"]
     assert report["language"] == "tokenizer"  # the miniature tokenizer, through the real preprocessor
     config = report["config"]
     assert (config["pi05_size"], config["vla_dtype"], config["lora_rank"], config["lora_alpha"]) == (

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -61,16 +63,25 @@ def test_percentile_bounds_ignore_a_few_outlier_frames():
     assert 0.05 <= b.d_min < 0.052 and 0.118 < b.d_max <= 0.12
 
 
-def test_calibration_round_trips_through_meta_index_intent_json(tmp_path):
+def test_calibration_round_trips_through_the_gamma_feature_entry():
     cal = IntentCalibration.from_task_apertures(
         "fdh6", "gr1_fdh6", {"lift": np.linspace(0.05, 0.12, 50), "stack": np.linspace(0.04, 0.13, 80)}
     )
-    cal.save(tmp_path)
-    loaded = IntentCalibration.load(tmp_path)
+    features = {
+        "index.gamma": {"dtype": "float32", "shape": [1], "names": ["gamma"], "info": cal.feature_info()}
+    }
+    loaded = IntentCalibration.from_features(json.loads(json.dumps(features)), "ds")
     assert loaded.bounds == cal.bounds and loaded.hand == "fdh6" and loaded.embodiment == "gr1_fdh6"
     assert loaded.bounds_for("unseen task") == cal.bounds[ALL_TASKS]
 
 
-def test_missing_calibration_file_names_the_path(tmp_path):
-    with pytest.raises(FileNotFoundError, match=r"index_intent\.json"):
+def test_a_gamma_column_without_its_calibration_is_an_error_and_no_column_is_none():
+    features = {"index.gamma": {"dtype": "float32", "shape": [1], "names": ["gamma"]}}
+    with pytest.raises(ValueError, match=r"data/lift: field 'index\.gamma' has no γ calibration.*annotate"):
+        IntentCalibration.from_features(features, "data/lift")
+    assert IntentCalibration.from_features({"action": {"dtype": "float32"}}, "data/lift") is None
+
+
+def test_load_names_a_folder_that_is_not_a_dataset(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"info\.json"):
         IntentCalibration.load(tmp_path)

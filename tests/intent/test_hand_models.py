@@ -35,7 +35,9 @@ def test_fingertip_fk_agrees_with_mujoco_mj_forward_within_1mm(name):
 
 @pytest.mark.parametrize("name", HANDS)
 def test_fingertip_offsets_are_the_farthest_collision_mesh_vertex_of_each_tip_body(name):
-    hand = get_hand_model(name)
+    from lerobot_index.intent.hand_models import HandModel, robosuite_grippers_dir
+
+    hand = HandModel(HAND_SPECS[name], robosuite_grippers_dir())  # robosuite's file, with its meshes
     model = mujoco.MjModel.from_xml_string(hand.mjcf_xml)
     for frame, offset in zip(hand.fingertip_frames, hand.fingertip_offsets, strict=True):
         body = model.body(frame).id
@@ -154,3 +156,27 @@ def test_signed_aperture_is_the_projection_on_the_open_hand_axis():
 def test_unknown_aperture_kind_is_rejected():
     with pytest.raises(ValueError, match="aperture kind"):
         get_hand_model("fdh6").aperture(np.zeros(6), "absolute")
+
+
+@pytest.mark.parametrize("name", ["fdh6", "inspire"])
+def test_the_shipped_kinematic_mjcf_is_robosuites_hand_with_the_same_fingertip_fk(name):
+    """γ runs without robosuite on a kinematics-only copy of its hand MJCF; the copy must stay what
+    `kinematic_mjcf` makes of robosuite's file, and give the same fingertips as the file with its meshes."""
+    from lerobot_index.intent.hand_models import (
+        HAND_SPECS,
+        KINEMATIC_MJCF_DIR,
+        HandModel,
+        kinematic_mjcf,
+        robosuite_grippers_dir,
+    )
+
+    spec = HAND_SPECS[name]
+    original = (robosuite_grippers_dir() / spec.mjcf_file).read_text()
+    shipped = (KINEMATIC_MJCF_DIR / spec.mjcf_file).read_text()
+    assert shipped == kinematic_mjcf(original), "regenerate lerobot_index/intent/mjcf/ with kinematic_mjcf"
+    with_meshes = HandModel(spec, robosuite_grippers_dir())
+    hand = get_hand_model(name)
+    assert hand.mjcf_path.parent == KINEMATIC_MJCF_DIR
+    q = hand.normalized_to_joints(np.random.default_rng(0).uniform(-1, 1, (64, 6)))
+    np.testing.assert_allclose(hand.fingertips(q), with_meshes.fingertips(q), atol=1e-12)
+    np.testing.assert_array_equal(hand.joint_limits, with_meshes.joint_limits)
