@@ -1,21 +1,21 @@
 """`lerobot-index demo`: the main job on the embedded default data, as a list of resumable stages.
 
 Scripted demonstrations -> convert -> train Stage 1 -> train Stage 2 -> eval -> report. Each stage writes
-a `.done` marker in its folder, so a rerun skips what is finished. Two tracks: `state` (the default: the
-policy reads proprioception and the cube's pose, nothing is rendered but the recorded rollouts) and
-`pixels` (two 64² cameras beside them).
+its record and a `.done` marker in its folder (`steps.py`), so a rerun skips what is finished. Two tracks:
+`state` (the default: the policy reads proprioception and the cube's pose, nothing is rendered but the
+recorded rollouts) and `pixels` (two 64² cameras beside them).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from lerobot_index.errors import UserError
+from lerobot_index.steps import Step, git_commit, is_done, read_record, run_step
 from lerobot_index.training import last_checkpoint, lerobot_train
 
 logger = logging.getLogger(__name__)
@@ -287,20 +287,20 @@ def run_demo(output_dir: Path, quick: bool = False, track_name: str = "state") -
     output_dir.mkdir(parents=True, exist_ok=True)
     _check_same_track(output_dir, track)
     report: dict = {"quick": quick, "track": asdict(track), "stages": {}}
+    commit = git_commit()
     for stage in STAGES:
-        stage_dir = output_dir / stage.name
-        marker = stage_dir / ".done"
-        if marker.is_file():
-            logger.info("stage %-12s already done (%s), skipped", stage.name, stage_dir)
-            report["stages"][stage.name] = {"status": "done (cached)", **json.loads(marker.read_text())}
-            continue
-        stage_dir.mkdir(parents=True, exist_ok=True)
-        start = time.perf_counter()
-        logger.info("stage %-12s running ...", stage.name)
-        summary = stage.run(stage_dir, track)
-        result = {"seconds": round(time.perf_counter() - start, 2), "summary": summary}
-        marker.write_text(json.dumps(result) + "\n")
-        report["stages"][stage.name] = {"status": "done", **result}
+        step = Step(stage.name, lambda stage_dir, stage=stage: {"summary": stage.run(stage_dir, track)})
+        if is_done(output_dir, step):
+            logger.info("stage %-12s already done (%s), skipped", stage.name, output_dir / stage.name)
+            record, status = read_record(output_dir / stage.name), "done (cached)"
+        else:
+            logger.info("stage %-12s running ...", stage.name)
+            record, status = run_step(output_dir, step, commit), "done"
+        report["stages"][stage.name] = {
+            "status": status,
+            "seconds": record["wall_s"],
+            "summary": record["summary"],
+        }
     (output_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     _write_markdown(output_dir, report)
     logger.info("report: %s", output_dir / "index.md")

@@ -1,0 +1,171 @@
+"""A comparison's configuration: the tasks' data, the runs (presets and updates), evaluation and the sweep."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot_index.envs.tasks import EVAL_SEED, check_environment_state
+from lerobot_index.policies_configs import preset_path
+
+REPO_ID = "local/index_compare"
+"""Repo id of the comparison's one dataset (all tasks)."""
+
+
+@dataclass
+class TaskData:
+    task: str
+    demos: int
+    """Successful scripted demonstrations collected for this task."""
+    seed: int = 0
+    """First collection seed (seeds seed, seed+1, ... are attempted until `demos` succeed)."""
+
+
+@dataclass
+class RunSpec:
+    label: str
+    """Row name in the results table."""
+    stage1: str | None = None
+    """Preset (policies_configs/<name>.json) of the first (or only) training stage."""
+    stage2: str | None = None
+    """Preset of Stage 2 (two-stage InDex variants), started from a Stage-1 checkpoint."""
+    stage1_from: str | None = None
+    """Instead of `stage1`: Stage 2 starts from the Stage-1 checkpoint of this earlier run."""
+    steps_stage1: int | None = None
+    """Updates of the first stage; None = the config's (`steps_single` for a one-stage run)."""
+    steps_stage2: int | None = None
+    overrides: dict = field(default_factory=dict)
+    """Policy fields for every stage of this run (`--policy.<key>=<value>`)."""
+
+    @property
+    def single_stage(self) -> bool:
+        return self.stage2 is None
+
+
+@dataclass
+class CompareConfig:
+    tasks: list[TaskData]
+    runs: dict[str, RunSpec]
+    """Folder name -> run; trained and evaluated in this order."""
+    hand: str = "fdh6"
+    image_size: int = 64
+    """Rendered camera size of the dataset and the eval env (the policies' own resizes are overrides)."""
+    aperture: str = "signed"
+    """Aperture γ is calibrated in (see `lerobot-index convert`)."""
+    use_videos: bool = True
+    """Cameras stored as AV1 videos (LeRobot's default); False = PNG frames: 7.5x the disk, but a 64² sample
+    loads ~5x faster, and video decoding is most of a small policy's CPU update."""
+    environment_state: str | None = None
+    """Convert with `observation.environment_state` in this layout, which every run then reads (ACT and
+    Diffusion Policy natively, InDex's tiny backbone as a context token) and the eval env gives: "task" =
+    the 16 task-agnostic values (object pose, reach, goal; the same on every task, so one dataset holds
+    several tasks), "object" = robosuite's `object-state` (single-task configurations only: its size differs
+    per task). None: cameras and proprioception only, as the paper."""
+    device: str = "cpu"
+    """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
+    seed: int = 0
+    """Training seed of every run."""
+    steps_stage1: int = 1500
+    steps_stage2: int = 1000
+    steps_single: int | None = None
+    """Updates of one-stage runs; None = steps_stage1 + steps_stage2 (as many as a two-stage run)."""
+    batch_size: int = 32
+    num_workers: int = 0
+    """lerobot-train data-loader workers (0: read in the training process, fastest on a 2-core CPU)."""
+    checkpoints: int = 2
+    """Checkpoints saved per training stage (the last one is what resumes and what is evaluated)."""
+    eval_episodes: int = 50
+    """Per task; episode i of every task uses seed eval_seed + i, for every run."""
+    eval_seed: int = EVAL_SEED
+    eval_episode_length: int | None = None
+    eval_workers: int = 2
+    max_videos: int = 0
+    collect_workers: int = 1
+    convert_workers: int = 1
+    policy_overrides: dict[str, dict] = field(default_factory=dict)
+    """Policy type ("index", "act", "diffusion") -> fields set on every run of that type."""
+    sweep_run: str | None = None
+    """Run whose checkpoint gets the γ̂ timing sweep (None: no sweep)."""
+    sweep_offsets: list[int] = field(default_factory=lambda: list(range(-12, 13, 3)))
+    sweep_episodes: int | None = None
+    """Per task and offset; None = eval_episodes."""
+    sweep_tasks: list[str] | None = None
+    """Tasks of the sweep (a subset of `tasks`); None = every task. A timing sweep says something only
+    where the full model succeeds at zero shift."""
+    description: str = ""
+
+    @classmethod
+    def from_dict(cls, data: dict) -> CompareConfig:
+        data = dict(data)
+        data["tasks"] = [TaskData(**t) for t in data["tasks"]]
+        data["runs"] = {name: RunSpec(**spec) for name, spec in data["runs"].items()}
+        config = cls(**data)
+        config.validate()
+        return config
+
+    @classmethod
+    def load(cls, path: str | Path) -> CompareConfig:
+        return cls.from_dict(json.loads(resolve_config_path(path).read_text()))
+
+    def validate(self) -> None:
+        seen_stage1 = set()
+        for name, run in self.runs.items():
+            if (run.stage1 is None) == (run.stage1_from is None):
+                raise ValueError(f"run {name!r}: give exactly one of stage1 (a preset) and stage1_from")
+            if run.stage1_from is not None and run.stage1_from not in seen_stage1:
+                raise ValueError(
+                    f"run {name!r}: stage1_from={run.stage1_from!r} must name an earlier run with a stage1"
+                )
+            if run.stage1_from is not None and run.stage2 is None:
+                raise ValueError(f"run {name!r}: stage1_from needs a stage2 preset")
+            for preset in (run.stage1, run.stage2):
+                if preset is not None:
+                    try:
+                        preset_path(preset)
+                    except KeyError as missing:
+                        raise ValueError(f"run {name!r}: {missing.args[0]}") from None
+            if run.stage1 is not None and run.stage2 is not None:
+                seen_stage1.add(name)
+        if self.sweep_run is not None and self.sweep_run not in self.runs:
+            raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs")
+        unknown = sorted(set(self.sweep_tasks or []) - {t.task for t in self.tasks})
+        if unknown:
+            raise ValueError(f"sweep_tasks {unknown} are not among the configuration's tasks")
+        if len({t.task for t in self.tasks}) != len(self.tasks):
+            raise ValueError("each task may appear once in `tasks`")
+        if self.environment_state is not None:
+            check_environment_state(self.environment_state)
+        if self.environment_state == "object" and len(self.tasks) > 1:
+            raise ValueError(
+                'environment_state="object" differs in size per task, and one dataset holds one size: use '
+                '"task" (the same 16 values on every task) for a configuration of several tasks'
+            )
+
+    def stage_steps(self, run: RunSpec, stage: int) -> int:
+        if stage == 2:
+            return run.steps_stage2 or self.steps_stage2
+        if run.steps_stage1:
+            return run.steps_stage1
+        if run.single_stage:
+            return self.steps_single or self.steps_stage1 + self.steps_stage2
+        return self.steps_stage1
+
+    @property
+    def task_names(self) -> list[str]:
+        return [t.task for t in self.tasks]
+
+
+def resolve_config_path(path: str | Path) -> Path:
+    """A file, or the name of one in policies_configs/ (`compare_default`)."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    try:
+        return preset_path(path.name)
+    except KeyError as missing:
+        raise FileNotFoundError(f"no compare configuration {path}: {missing.args[0]}") from None
+
+
+def preset_type(name: str) -> str:
+    return json.loads(preset_path(name).read_text())["policy"]["type"]

@@ -1,0 +1,376 @@
+"""A comparison as resumable steps: collect each task, convert, train every run's stages, evaluate, sweep."""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import sys
+import time
+from dataclasses import asdict
+from functools import partial
+from pathlib import Path
+
+from lerobot_index.analysis.compare.config import (
+    REPO_ID,
+    CompareConfig,
+    TaskData,
+    preset_type,
+    resolve_config_path,
+)
+from lerobot_index.analysis.compare.report import write_report
+from lerobot_index.analysis.compare.store import ResultsStore, dataset_fingerprint
+from lerobot_index.policies_configs import preset_path
+from lerobot_index.steps import Step, git_commit, hms, is_done, read_record, run_step
+from lerobot_index.training import last_checkpoint, lerobot_train, run_tool
+
+logger = logging.getLogger(__name__)
+
+
+class Comparison:
+    """One comparison in its output folder: its steps (`steps`), which of them to run (`plan`), running them
+    (`run`), and the results store it reads finished steps from and writes them to."""
+
+    def __init__(
+        self,
+        config: CompareConfig,
+        output_dir: Path,
+        config_file: Path | None = None,
+        results_dir: Path | None = None,
+    ):
+        self.config = config
+        self.out = Path(output_dir)
+        self.config_file = config_file
+        self.store = ResultsStore(results_dir) if results_dir is not None else None
+        self.commit = git_commit()
+
+    # --- paths ---------------------------------------------------------------------------------------
+    @property
+    def dataset_root(self) -> Path:
+        return self.out / "data" / "convert" / "dataset"
+
+    def demo_file(self, task: TaskData) -> Path:
+        return self.out / "data" / f"collect_{task.task}" / f"{task.task}_{self.config.hand}.hdf5"
+
+    def run_dir(self, name: str) -> Path:
+        return self.out / "runs" / name
+
+    def policy_checkpoint(self, name: str) -> Path:
+        """What is evaluated: the last training stage's last checkpoint."""
+        return last_checkpoint(self.out / self.last_stage(name) / "train")
+
+    def stage1_checkpoint(self, name: str) -> Path:
+        run = self.config.runs[name]
+        return last_checkpoint(self.run_dir(run.stage1_from or name) / "train_stage1" / "train")
+
+    # --- the plan ------------------------------------------------------------------------------------
+    def steps(self) -> list[Step]:
+        c = self.config
+        collects = tuple(f"data/collect_{t.task}" for t in c.tasks)
+        steps = [
+            Step(folder, lambda d, t=t: self._collect(t), present=lambda t=t: self.demo_file(t).is_file())
+            for folder, t in zip(collects, c.tasks, strict=True)
+        ]
+        steps.append(
+            Step(
+                "data/convert",
+                lambda d: self._convert(),
+                needs=collects,
+                present=lambda: (self.dataset_root / "meta" / "info.json").is_file(),
+            )
+        )
+        for name, run in c.runs.items():
+            if run.stage1 is not None:
+                steps.append(
+                    Step(
+                        f"runs/{name}/train_stage1",
+                        lambda d, n=name: self._train(n, 1, d),
+                        needs=("data/convert",),
+                        present=partial(self.stage_trained, name, 1),
+                    )
+                )
+            if run.stage2 is not None:
+                steps.append(
+                    Step(
+                        f"runs/{name}/train_stage2",
+                        lambda d, n=name: self._train(n, 2, d),
+                        needs=("data/convert", f"runs/{run.stage1_from or name}/train_stage1"),
+                        present=partial(self.stage_trained, name, 2),
+                    )
+                )
+            steps.append(
+                Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d), needs=(self.last_stage(name),))
+            )
+        if c.sweep_run is not None:
+            steps.append(Step("sweep_gamma", self._sweep, needs=(self.last_stage(c.sweep_run),)))
+        return steps
+
+    def stage_trained(self, name: str, stage: int) -> bool:
+        """Whether this machine holds the finished checkpoint of a run's stage (a half-trained copy of a stage
+        recorded finished in a results store is not)."""
+        from lerobot.common.train_utils import get_step_identifier
+
+        model = last_checkpoint(self.run_dir(name) / f"train_stage{stage}" / "train")
+        steps = self.config.stage_steps(self.config.runs[name], stage)
+        return model.is_dir() and model.parent.resolve().name == get_step_identifier(steps, steps)
+
+    def last_stage(self, name: str) -> str:
+        stage = "train_stage1" if self.config.runs[name].single_stage else "train_stage2"
+        return f"runs/{name}/{stage}"
+
+    def is_done(self, step: Step) -> bool:
+        return is_done(self.out, step)
+
+    def plan(self, only: list[str] | None = None) -> tuple[list[Step], list[Step]]:
+        """(the selected steps, the ones of them to run) in execution order. `only`: these runs (and the
+        sweep if its run is among them) instead of every run. A step runs when it is not done, or when a
+        step that runs needs outputs of it that are not on disk (a step recorded in a results store)."""
+        steps = self.steps()
+        unknown = sorted(set(only or []) - set(self.config.runs))
+        if unknown:
+            raise ValueError(
+                f"--runs: {unknown} are not runs of this configuration ({sorted(self.config.runs)})"
+            )
+        by_folder = {s.folder: s for s in steps}
+        if only is None:
+            targets = [s for s in steps if s.folder.startswith(("runs/", "sweep_gamma"))]
+        else:
+            targets = [s for s in steps if s.folder.split("/")[:2] in (["runs", n] for n in only)]
+            if self.config.sweep_run in only:
+                targets.append(by_folder["sweep_gamma"])
+        pending = {s.folder for s in targets if not self.is_done(s)}
+        queue = list(pending)
+        while queue:
+            for need in by_folder[queue.pop()].needs:
+                needed = by_folder[need]
+                if need not in pending and not (self.is_done(needed) and needed.present()):
+                    pending.add(need)
+                    queue.append(need)
+        selected = {s.folder for s in targets} | pending
+        return [s for s in steps if s.folder in selected], [s for s in steps if s.folder in pending]
+
+    @property
+    def config_text(self) -> str:
+        """The configuration as recorded in OUT/config.json (and in a results store)."""
+        return json.dumps(asdict(self.config), indent=2) + "\n"
+
+    def import_store(self) -> None:
+        """Take the records of the steps the results store has finished and this output folder has not."""
+        if self.store is None:
+            return
+        self.store.check_config(self.config_text)
+        imported = self.store.import_records(self.out, [s.folder for s in self.steps()])
+        if imported:
+            logger.info("from the results store %s: %d finished steps", self.store.root, len(imported))
+
+    def run(self, only: list[str] | None = None) -> dict:
+        self.out.mkdir(parents=True, exist_ok=True)
+        as_run = self.out / "config.json"
+        text = self.config_text
+        if as_run.is_file() and as_run.read_text() != text:
+            logger.warning(
+                "%s differs from this configuration: finished steps are kept as they are (delete a step's "
+                "folder to redo it with the new settings)",
+                as_run,
+            )
+        as_run.write_text(text)
+        self.import_store()
+        steps, to_run = self.plan(only)
+        run_now = {s.folder for s in to_run}
+        start = time.perf_counter()
+        for index, step in enumerate(steps, 1):
+            folder = self.out / step.folder
+            elapsed = hms(time.perf_counter() - start)
+            if step.folder not in run_now:
+                logger.info(
+                    "[%d/%d] %-36s done before, skipped (elapsed %s)", index, len(steps), step.folder, elapsed
+                )
+                continue
+            logger.info("[%d/%d] %-36s running ... (elapsed %s)", index, len(steps), step.folder, elapsed)
+            recorded = read_record(folder) if self.is_done(step) else None
+            record = run_step(self.out, step, self.commit)
+            self._check_reproduced(step, recorded, record)
+            if self.store is not None:
+                self.store.export(self.out, step.folder)
+            logger.info("[%d/%d] %-36s finished in %s", index, len(steps), step.folder, hms(record["wall_s"]))
+        results = write_report(self)
+        if self.store is not None:
+            self.store.export_results(self.out)
+        logger.info(
+            "compare: %d steps in %s; results in %s",
+            len(steps),
+            hms(time.perf_counter() - start),
+            self.out / "results.md",
+        )
+        return results
+
+    @staticmethod
+    def _check_reproduced(step: Step, recorded: dict | None, rebuilt: dict) -> None:
+        """A data step redone because its outputs were gone must rebuild what the recorded runs used."""
+        if recorded is None or step.folder != "data/convert":
+            return
+        before = recorded.get("summary", {}).get("fingerprint")
+        after = rebuilt["summary"]["fingerprint"]
+        if before is not None and before != after:
+            raise RuntimeError(
+                f"the dataset rebuilt in {step.folder} differs from the one the recorded runs trained on "
+                f"(action fingerprint {after} vs {before}): the experts or the converter changed since, or "
+                "this machine's CPU differs from the one that collected it (MuJoCo is bit-exact on one CPU "
+                "type, not across them); start a fresh results store to compare on the new data"
+            )
+
+    # --- steps ---------------------------------------------------------------------------------------
+    def _collect(self, task: TaskData) -> dict:
+        from lerobot_index.experts.collect import collect
+
+        c = self.config
+        summary = collect(
+            task.task, c.hand, task.demos, self.demo_file(task), seed=task.seed, workers=c.collect_workers
+        )
+        if summary["demos"] < task.demos:
+            raise RuntimeError(f"collect {task.task}: {summary['demos']} of {task.demos} demos succeeded")
+        call = f"collect({task.task!r}, {c.hand!r}, episodes={task.demos}, seed={task.seed})"
+        return {"commands": [call], "config": asdict(task), "summary": summary}
+
+    def _convert(self) -> dict:
+        from lerobot_index.converters.convert import EXIT_OK, ConvertOptions, convert
+
+        c = self.config
+        sources = [self.demo_file(t) for t in c.tasks]
+        options = ConvertOptions(
+            repo_id=REPO_ID,
+            root=self.dataset_root,
+            image_size=c.image_size,
+            use_videos=c.use_videos,
+            aperture=c.aperture,
+            environment_state=c.environment_state,
+            workers=c.convert_workers,
+            resume=True,
+        )
+        result = convert(sources, options)
+        if result.exit_code != EXIT_OK:
+            raise RuntimeError(f"conversion did not complete (exit {result.exit_code}); see its report")
+        config = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(options).items()}
+        return {
+            "commands": [f"convert({[str(s) for s in sources]}, ConvertOptions(...))"],
+            "config": config,
+            "summary": {
+                "episodes": result.episodes,
+                "frames": result.frames,
+                "root": str(result.root),
+                "fingerprint": dataset_fingerprint(result.root),
+            },
+        }
+
+    def train_flags(self, name: str, stage: int) -> list[str]:
+        c = self.config
+        run = c.runs[name]
+        preset = run.stage1 if stage == 1 else run.stage2
+        steps = c.stage_steps(run, stage)
+        overrides = {**c.policy_overrides.get(preset_type(preset), {}), **run.overrides}
+        if stage == 2:
+            overrides["stage1_checkpoint"] = str(self.stage1_checkpoint(name))
+        return [
+            f"--config_path={preset_path(preset)}",
+            f"--dataset.repo_id={REPO_ID}",
+            f"--dataset.root={self.dataset_root}",
+            f"--policy.device={c.device}",
+            "--policy.push_to_hub=false",
+            f"--steps={steps}",
+            f"--batch_size={c.batch_size}",
+            f"--save_freq={max(steps // max(c.checkpoints, 1), 1)}",
+            f"--log_freq={max(steps // 30, 1)}",
+            f"--num_workers={c.num_workers}",
+            f"--seed={c.seed}",
+            f"--job_name={name}_stage{stage}",
+            *(f"--policy.{k}={_flag_value(v)}" for k, v in overrides.items()),
+        ]
+
+    def _train(self, name: str, stage: int, folder: Path) -> dict:
+        command = lerobot_train(folder / "train", self.train_flags(name, stage))
+        resolved = last_checkpoint(folder / "train") / "train_config.json"
+        return {
+            "commands": [command],
+            "config": json.loads(resolved.read_text()),
+            "summary": {
+                "checkpoint": str(resolved.parent),
+                "steps": self.config.stage_steps(self.config.runs[name], stage),
+            },
+        }
+
+    def updates(self, name: str) -> list[int]:
+        """Updates of each stage this run trains itself (Stage 1, Stage 2 / the only stage)."""
+        run = self.config.runs[name]
+        if run.stage1_from:
+            return [0, self.config.stage_steps(run, 2)]
+        return [self.config.stage_steps(run, s) for s in ((1,) if run.single_stage else (1, 2))]
+
+    def eval_command(self, name: str, folder: Path) -> list[str]:
+        c = self.config
+        command = [
+            str(Path(sys.executable).parent / "lerobot-index"),
+            "eval",
+            f"--policy-path={self.policy_checkpoint(name)}",
+            f"--output-dir={folder}",
+            f"--tasks={','.join(c.task_names)}",
+            f"--hand={c.hand}",
+            f"--n-episodes={c.eval_episodes}",
+            f"--seed={c.eval_seed}",
+            f"--max-videos={c.max_videos}",
+            f"--workers={c.eval_workers}",
+            f"--device={c.device}",
+        ]
+        if c.eval_episode_length is not None:
+            command.append(f"--episode-length={c.eval_episode_length}")
+        return command
+
+    def _eval(self, name: str, folder: Path) -> dict:
+        for stale in ("episodes.json", "funnel.json", "videos"):  # of an interrupted attempt
+            path = folder / stale
+            shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+        command = self.eval_command(name, folder)
+        run_tool(command)
+        summary = json.loads((folder / "funnel.json").read_text())
+        return {"commands": [command], "config": summary["settings"], "summary": summary["pooled"]}
+
+    def sweep_command(self, folder: Path) -> list[str]:
+        c = self.config
+        command = [
+            str(Path(sys.executable).parent / "lerobot-index"),
+            "sweep-gamma",
+            f"--policy-path={self.policy_checkpoint(c.sweep_run)}",
+            f"--output-dir={folder}",
+            f"--tasks={','.join(c.sweep_tasks or c.task_names)}",
+            f"--hand={c.hand}",
+            f"--n-episodes={c.sweep_episodes or c.eval_episodes}",
+            f"--offsets={','.join(str(k) for k in c.sweep_offsets)}",
+            f"--seed={c.eval_seed}",
+            f"--workers={c.eval_workers}",
+            f"--device={c.device}",
+        ]
+        if c.eval_episode_length is not None:
+            command.append(f"--episode-length={c.eval_episode_length}")
+        return command
+
+    def _sweep(self, folder: Path) -> dict:
+        command = self.sweep_command(folder)  # resumable itself: finished offsets are kept
+        run_tool(command)
+        sweep = json.loads((folder / "sweep.json").read_text())
+        return {"commands": [command], "config": {"run": self.config.sweep_run}, "summary": sweep["tasks"]}
+
+
+def _flag_value(value) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list | tuple | dict):
+        return json.dumps(value)
+    return "null" if value is None else str(value)
+
+
+def run_compare(
+    config: str | Path, output_dir: Path, results_dir: Path | None = None, only: list[str] | None = None
+) -> dict:
+    path = resolve_config_path(config)
+    return Comparison(CompareConfig.load(path), output_dir, config_file=path, results_dir=results_dir).run(
+        only
+    )

@@ -1,0 +1,113 @@
+"""The comparison's table, plot and results files from the eval records of its runs."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict
+from typing import TYPE_CHECKING
+
+from lerobot_index.steps import machine, now, read_record
+
+if TYPE_CHECKING:
+    from lerobot_index.analysis.compare.pipeline import Comparison
+
+
+def write_report(comparison: Comparison) -> dict:
+    """The table of every run evaluated so far (all of them once the comparison has finished), written to
+    OUT/results.json, results.md and funnel.png."""
+    from lerobot_index.analysis.funnel_report import funnel_table, load_episodes, markdown, plot
+
+    c = comparison.config
+    done = [s for s in comparison.steps() if comparison.is_done(s)]
+    timings = {s.folder: read_record(comparison.out / s.folder)["wall_s"] for s in done}
+    evaluated = [name for name in c.runs if f"runs/{name}/eval" in timings]
+    if not evaluated:
+        raise RuntimeError(f"no run of {comparison.out} has been evaluated yet: nothing to report")
+    episodes = {name: load_episodes(comparison.run_dir(name) / "eval") for name in evaluated}
+    seeds = {name: [(e["task"], e["seed"]) for e in eps] for name, eps in episodes.items()}
+    reference = next(iter(seeds.values()))
+    differing = [name for name, s in seeds.items() if s != reference]
+    if differing:
+        raise RuntimeError(f"runs {differing} were evaluated on other episodes than the others")
+    table = funnel_table({c.runs[name].label: eps for name, eps in episodes.items()})
+    plot(table, comparison.out / "funnel.png")
+    sweep = None
+    if c.sweep_run is not None and (comparison.out / "sweep_gamma" / "sweep.json").is_file():
+        sweep = json.loads((comparison.out / "sweep_gamma" / "sweep.json").read_text())
+    results = {
+        "table": table,
+        "runs": {name: {**asdict(run), "updates": comparison.updates(name)} for name, run in c.runs.items()},
+        "not_evaluated": [name for name in c.runs if name not in evaluated],
+        "eval_seeds": {t: sorted({s for task, s in reference if task == t}) for t in c.task_names},
+        "sweep_gamma": sweep,
+        "wall_s": timings,
+        "config": asdict(c),
+        "config_file": str(comparison.config_file) if comparison.config_file else None,
+        "command": " ".join(sys.argv),
+        "git": comparison.commit,
+        "machine": machine(),
+        "finished": now(),
+    }
+    (comparison.out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (comparison.out / "results.md").write_text(_results_markdown(results, markdown(table)))
+    return results
+
+
+def _results_markdown(results: dict, table_md: str) -> str:
+    c = results["config"]
+    git = results["git"]
+    lines = [
+        "# lerobot-index compare",
+        "",
+        f"- command: `{results['command']}`",
+        f"- commit: `{git['commit']}`" + (" (uncommitted changes)" if git["dirty"] else ""),
+        f"- machine: {json.dumps(results['machine'])}",
+        "- data: " + ", ".join(f"{t['task']} {t['demos']} demos" for t in c["tasks"]) + f" ({c['hand']}, "
+        f"{c['image_size']}² cameras); batch {c['batch_size']}, seed {c['seed']}, device {c['device']}",
+        f"- eval: {c['eval_episodes']} episodes per task, seeds {c['eval_seed']}–"
+        f"{c['eval_seed'] + c['eval_episodes'] - 1}, the same for every run",
+        "",
+        "## Funnel",
+        "",
+        table_md,
+        *(
+            [f"Not evaluated yet: {', '.join(results['not_evaluated'])}.", ""]
+            if results["not_evaluated"]
+            else []
+        ),
+        "![funnel](funnel.png)",
+        "",
+        "## Runs",
+        "",
+        "| run | stages (preset: updates) | wall (min) |",
+        "|---|---|---|",
+    ]
+    for name, run in results["runs"].items():
+        walls = {k: v for k, v in results["wall_s"].items() if k.startswith(f"runs/{name}/")}
+        presets = [run["stage1"] or "", run["stage2"] or ""][: len(run["updates"])]
+        stages = [f"{p}: {n}" for p, n in zip(presets, run["updates"], strict=True) if p]
+        if run["stage1_from"]:
+            stages.insert(0, f"Stage 1 of {run['stage1_from']}")
+        wall = " + ".join(f"{k.rsplit('/', 1)[1]} {v / 60:.1f}" for k, v in walls.items())
+        lines.append(f"| {run['label']} (`{name}`) | {', '.join(stages)} | {wall} |")
+    sweep = results["sweep_gamma"]
+    if sweep:
+        offsets = sweep["offsets"]
+        lines += [
+            "",
+            "## γ̂ timing sweep (full model)",
+            "",
+            "Task success (%) vs γ̂ shift in control steps (< 0 advances, > 0 delays); the same seeds at "
+            "every offset.",
+            "",
+            "| task | " + " | ".join(f"{k:+d}" for k in offsets) + " |",
+            "|---|" + "---|" * len(offsets),
+        ]
+        for task, by_offset in sweep["tasks"].items():
+            rates = [by_offset[str(k)]["SR_task"] for k in offsets]
+            lines.append(
+                f"| {task} | " + " | ".join("–" if r is None else f"{100 * r:.0f}" for r in rates) + " |"
+            )
+        lines += ["", "![sweep](sweep_gamma/sweep.png)"]
+    return "\n".join(lines) + "\n"
