@@ -28,7 +28,7 @@ from lerobot_index.converters.sources import SourceFile, check_lengths, check_ra
 from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.actions import ActionMapper
-from lerobot_index.envs.dex_sim import DexSim, refresh_controllers
+from lerobot_index.envs.dex_sim import DexSim, quiet_robosuite, refresh_controllers
 
 ARM = "right"
 GRIPPER_TO_HAND = {"FourierRightHand": "fdh6", "InspireRightHand": "inspire"}
@@ -107,6 +107,7 @@ class RobosuiteReplayer:
     ):
         import robosuite as suite
 
+        quiet_robosuite()
         self.source = source
         self.cameras = dict(cameras)
         self.image_size = image_size

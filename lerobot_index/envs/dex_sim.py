@@ -12,6 +12,7 @@ converted between the two every step (see `actions.py`).
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 
@@ -145,6 +146,25 @@ class SimConfig:
     torso_pitch: float | None = None
 
 
+class _MissingControllerPartFilter(logging.Filter):
+    """Drops robosuite's warning that the BASIC controller config names parts GR-1's fixed lower body lacks
+    ("legs", "base"): it is printed at every env build and every reset, and says nothing about our setup."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "but the robot does not have this component" not in record.getMessage()
+
+
+_CONTROLLER_PART_FILTER = _MissingControllerPartFilter()
+
+
+def quiet_robosuite() -> None:
+    """Silence robosuite's per-reset controller warning (see `_MissingControllerPartFilter`); idempotent.
+    Called wherever a GR-1 env is built, so every process that builds one (workers included) is quiet."""
+    robosuite_logger = logging.getLogger("robosuite_logs")
+    if _CONTROLLER_PART_FILTER not in robosuite_logger.filters:
+        robosuite_logger.addFilter(_CONTROLLER_PART_FILTER)
+
+
 def robosuite_make_kwargs(config: SimConfig) -> dict:
     """`suite.make(task, **kwargs)` for this config: GR-1 with the hand on the right arm, BASIC controller."""
     from robosuite import load_composite_controller_config
@@ -182,6 +202,7 @@ class DexSim:
     def __init__(self, config: SimConfig):
         import robosuite as suite
 
+        quiet_robosuite()
         self.config = config
         self.task: TaskSpec = get_task(config.task)
         self.hand = get_hand_model(config.hand)
