@@ -2,11 +2,12 @@
 
     convert(["data/lift.hdf5"], ConvertOptions(repo_id="me/lift", root=Path("datasets/lift")))
 
-Order of work: (1) open and check every input, one episode at a time; (2) write each episode as a finished
-part (see `writer.py`), in parallel with `workers`; (3) merge the parts in source order, add γ exactly as
-`lerobot-index annotate` does (`annotate.py`: calibrated on the episodes that were converted, and only on
-them; stored with the `index.gamma` feature), install the result in `root`, write the dataset card and
-`meta/index_conversion_report.json`, and verify the result against the sources.
+Order of work: (1) open and check every input, one episode at a time (`Converter.plan`); (2) write each
+episode as a finished part (`episode_job.py`, `writer.py`), in parallel with `workers`; (3) merge the parts
+in source order, add γ exactly as `lerobot-index annotate` does (`annotate.py`: calibrated on the episodes
+that were converted, and only on them; stored with the `index.gamma` feature), install the result in
+`root`, write the dataset card and `meta/index_conversion_report.json`, and verify the result against the
+sources.
 
 What can go wrong and what happens: an input that is not a readable HDF5 demo file, or an episode that fails
 a check, is reported (file, episode, field) and skipped; the rest is converted and the exit status is 2.
@@ -22,7 +23,6 @@ import json
 import logging
 import os
 import shutil
-import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
@@ -31,23 +31,27 @@ from pathlib import Path
 import h5py
 import numpy as np
 from lerobot_index.converters.annotate import annotate_dataset
+from lerobot_index.converters.episode_job import (
+    PlannedEpisode,
+    close_readers,
+    convert_episode,
+    init_worker,
+    reader_for,
+    robosuite_available,
+)
 from lerobot_index.converters.problems import EpisodeError, Problem
 from lerobot_index.converters.sources import ROBOSUITE, SourceFile, expand_inputs, open_source
 from lerobot_index.converters.writer import (
-    ENV_STATE_KEY,
-    HAND_HISTORY_KEY,
-    STATE_KEY,
     contract_features,
-    hand_history,
     install_dataset,
     merge_parts,
     part_done,
-    write_part,
 )
 from tqdm import tqdm
 
 from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS
 from lerobot_index.errors import UserError, require
+from lerobot_index.features import HAND_SLICE
 from lerobot_index.intent import get_hand_model
 
 STAGING_DIR = ".index_convert"
@@ -103,9 +107,13 @@ class ConvertOptions:
     hand_action_slice: tuple[int, int] | None = None
     """robomimic: where the hand input sits in `actions` (default: by action size, see robomimic_source)."""
     push_to_hub: bool = False
+    """Upload the finished dataset to the Hub as `repo_id` (LeRobot's `push_to_hub`)."""
     private: bool = False
+    """Upload as a private dataset repo."""
     branch: str | None = None
+    """Hub branch to upload to; None = main."""
     progress: bool = True
+    """Show progress bars."""
 
     def __post_init__(self):
         """Refuse wrong settings before anything is read or written."""
@@ -151,17 +159,6 @@ class ConvertOptions:
 
 
 @dataclass
-class PlannedEpisode:
-    index: int
-    """Position in the ordered list of all input episodes (what `--episodes` selects)."""
-    file: str
-    demo: str
-    kind: str
-    task: str
-    length: int
-
-
-@dataclass
 class ConversionResult:
     root: Path
     episodes: int
@@ -169,129 +166,23 @@ class ConversionResult:
     skipped: list[Problem]
     report: dict
     exit_code: int
+    summary: str = ""
+    """What was converted and skipped, as `lerobot-index convert` shows it."""
 
 
-# ---- reading one episode (in a worker or in this process)
-_READERS: dict = {}
+@dataclass
+class _CheckedInputs:
+    """What the checks of `Converter.plan` kept: the files and episodes to convert and what they agree on."""
 
-
-def _reader(kind: str, source: SourceFile, hand: str, cameras: dict, fovy: dict, image_size: int, hand_slice):
-    """The reader of one file: robosuite recordings are replayed; robomimic files too when they keep their
-    simulator states and robosuite is installed, else they are read from their observations."""
-    from lerobot_index.converters.robomimic_source import (
-        RobomimicReader,
-        RobomimicReplay,
-        keeps_simulator_states,
-    )
-    from lerobot_index.converters.robosuite_replay import RobosuiteReplayer
-
-    # A reader is built for one file and one set of settings: a later conversion of the same file in this
-    # process (another call, other cameras) must not reuse it.
-    key = (
-        str(source.path),
-        kind,
-        hand,
-        tuple(cameras.items()),
-        tuple(fovy.items()),
-        image_size,
-        str(hand_slice),
-    )
-    if key not in _READERS:
-        if kind == ROBOSUITE:
-            _READERS[key] = RobosuiteReplayer(source, hand, cameras, image_size, fovy)
-        elif keeps_simulator_states(str(source.path), source.demos) and robosuite_available():
-            _READERS[key] = RobomimicReplay(source, hand, cameras)
-        else:
-            _READERS[key] = RobomimicReader(source, hand, cameras, hand_slice)
-    return _READERS[key]
-
-
-def robosuite_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("robosuite") is not None
-
-
-def _close_readers() -> None:
-    for reader in _READERS.values():
-        if hasattr(reader, "close"):
-            reader.close()
-    _READERS.clear()
-
-
-def _episode_arrays(reader, kind: str, demo: h5py.Group, environment_state: str | None):
-    """(observation.state, 12-D action, environment state or None, frame iterator) of one demo."""
-    if kind == ROBOSUITE:
-        states, actions = reader.read_demo(demo)
-        reader.load(demo, states)
-        obs_state, physical = reader.kinematics(states, actions)
-        env_state = reader.object_states(states, environment_state) if environment_state else None
-        return obs_state, physical, env_state, reader.frames(states)
-    if hasattr(reader, "episode"):  # a robomimic file replayed from its states
-        return reader.episode(demo, environment_state)
-    data = reader.read_demo(demo)
-    env_state = reader.object_states(demo, data["length"], environment_state) if environment_state else None
-    return data["state"], data["action"], env_state, reader.frames(demo, data["images"], data["length"])
-
-
-def convert_episode(job: dict, on_frame=None) -> dict:
-    """Write one planned episode as a finished part; `{"ok": True, ...}` or `{"ok": False, "problem"}`."""
-    ep = PlannedEpisode(**job["episode"])
-    source = SourceFile(**{**job["source"], "path": Path(job["source"]["path"])})
-    try:
-        reader = _reader(
-            ep.kind,
-            source,
-            job["hand"],
-            job["cameras"],
-            job["camera_fovy"],
-            job["image_size"],
-            job["hand_slice"],
-        )
-        with h5py.File(ep.file, "r") as f:
-            obs_state, action, env_state, frames = _episode_arrays(
-                reader, ep.kind, f["data"][ep.demo], job["environment_state"]
-            )
-            numeric = {
-                STATE_KEY: obs_state.astype(np.float32),
-                HAND_HISTORY_KEY: hand_history(obs_state[:, 6:12]),
-                "action": action.astype(np.float32),
-            }
-            if env_state is not None:
-                expected = job["features"][ENV_STATE_KEY]["shape"][0]
-                if env_state.shape[1] != expected:
-                    raise EpisodeError(
-                        "states" if ep.kind == ROBOSUITE else "obs/object",
-                        f"{env_state.shape[1]} environment-state values; the dataset's first episode has "
-                        f"{expected}",
-                    )
-                numeric[ENV_STATE_KEY] = env_state
-            summary = write_part(
-                Path(job["part_dir"]),
-                job["repo_id"],
-                job["fps"],
-                job["features"],
-                job["robot_type"],
-                ep.task,
-                numeric,
-                frames,
-                on_frame,
-            )
-    except EpisodeError as err:
-        return {"ok": False, "problem": Problem(ep.file, ep.demo, err.field, err.reason).to_dict()}
-    except Exception as err:  # anything else this episode hit must not cost the others their conversion
-        logger.debug("episode %s [%s] failed", ep.file, ep.demo, exc_info=True)
-        reason = f"could not be converted ({type(err).__name__}: {err})"
-        return {"ok": False, "problem": Problem(ep.file, ep.demo, None, reason).to_dict()}
-    return {"ok": True, "index": ep.index, **summary}
-
-
-def _init_worker() -> None:
-    import torch
-
-    torch.set_num_threads(1)  # workers share the cores: one BLAS thread each
-    # robosuite warns on every env build that GR-1 has no "legs"/"base" for the BASIC controller config
-    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+    fps: int | None
+    hand: str | None
+    sources: list[SourceFile] = field(default_factory=list)
+    episodes: list[PlannedEpisode] = field(default_factory=list)
+    actions_from: dict[str, str] = field(default_factory=dict)
+    """Input path -> how its EEF actions are obtained (commanded, or measured between observations)."""
+    env_state_names: list[str] | None = None
+    hand_moves: bool = False
+    """Whether the commanded hand moves in any episode (γ needs a range to be calibrated on)."""
 
 
 # ---- the conversion
@@ -303,9 +194,17 @@ class Converter:
         self.staging = self.root / STAGING_DIR
         self.problems: list[Problem] = []
 
-    # (1) plan
+    # (1) plan: open the inputs, check every file and episode, describe the dataset to write
     def plan(self) -> dict:
-        paths = expand_inputs(self.inputs)
+        sources = self._open_sources(expand_inputs(self.inputs))
+        checked = self._check_sources(sources)
+        if self.opt.workers > 1:
+            close_readers()  # workers build their own; free this process's simulators
+        self._refuse_unconvertible(checked)
+        return self._describe(checked)
+
+    def _open_sources(self, paths: list[Path]) -> list[SourceFile]:
+        """Each readable input once (an unreadable one, or a copy under another name, is reported)."""
         sources: list[SourceFile] = []
         seen: dict[str, Path] = {}
         for path in paths:
@@ -320,110 +219,129 @@ class Converter:
             else:
                 seen[source.sha256] = path
                 sources.append(source)
-        planned: list[PlannedEpisode] = []
-        fps = self.opt.fps
-        hand = self.opt.hand
-        position = -1
+        return sources
+
+    def _check_sources(self, sources: list[SourceFile]) -> _CheckedInputs:
+        """Check each file (hand, rate, env) and each selected episode of it; what fails is reported and left
+        out. Episode positions count every input episode, a skipped file's included (`--episodes`)."""
+        checked = _CheckedInputs(fps=self.opt.fps, hand=self.opt.hand)
+        first_positions = np.cumsum([0] + [len(s.demos) for s in sources])
+        progress = tqdm(sources, desc="checking inputs", unit="file", disable=not self.opt.progress)
+        for source, first in zip(progress, first_positions, strict=False):
+            reader = self._file_reader(source, checked)
+            if reader is not None:
+                self._check_episodes(source, reader, int(first), checked)
+        return checked
+
+    def _file_reader(self, source: SourceFile, checked: _CheckedInputs):
+        """The file's reader once the file passes its checks (and is kept in `checked`); None if it fails."""
+        problem = self._check_file(source, checked.fps, checked.hand)
+        if problem:
+            self.problems.append(problem)
+            return None
+        file_hand = checked.hand or self._hand(source)
+        opt = self.opt
+        try:
+            reader = reader_for(
+                source.kind,
+                source,
+                file_hand,
+                opt.cameras,
+                opt.camera_fovy,
+                opt.image_size,
+                opt.hand_action_slice,
+            )
+        except EpisodeError as err:
+            self.problems.append(Problem(str(source.path), None, err.field, err.reason))
+            return None
+        except Exception as err:  # robosuite / MuJoCo build errors have no common base class
+            reason = f"robosuite could not build the recording's env ({type(err).__name__}: {err})"
+            self.problems.append(Problem(str(source.path), None, "env_info", reason))
+            return None
+        checked.hand = file_hand
+        checked.fps = checked.fps or self._fps(source)
+        checked.sources.append(source)
+        actions_from = getattr(reader, "actions_from", "commanded (recorded states replayed)")
+        checked.actions_from[str(source.path)] = actions_from
+        if source.kind != ROBOSUITE and "measured" in actions_from:
+            logger.warning(
+                "%s: EEF actions are measured pose changes between observations, not the commanded "
+                "deltas (%s)",
+                source.path,
+                "the file keeps no simulator states"
+                if robosuite_available()
+                else "robosuite is not installed",
+            )
+        return reader
+
+    def _check_episodes(self, source: SourceFile, reader, first: int, checked: _CheckedInputs) -> None:
         selected = set(self.opt.episodes) if self.opt.episodes is not None else None
-        kept_sources = []
-        env_state_names: list[str] | None = None
-        hand_moves = False
-        actions_from: dict[str, str] = {}
-        for source in tqdm(sources, desc="checking inputs", unit="file", disable=not self.opt.progress):
-            file_problem = self._check_file(source, fps, hand)
-            if file_problem:
-                position += len(source.demos)
-                self.problems.append(file_problem)
-                continue
-            file_hand = hand or self._hand(source)
-            try:
-                reader = _reader(
-                    source.kind,
-                    source,
-                    file_hand,
-                    self.opt.cameras,
-                    self.opt.camera_fovy,
-                    self.opt.image_size,
-                    self.opt.hand_action_slice,
+        task = self._task(source)
+        with h5py.File(source.path, "r") as f:
+            for position, demo in enumerate(source.demos, first):
+                if selected is not None and position not in selected:
+                    continue
+                try:
+                    state, action, _ = self._checked_arrays(reader, source.kind, f["data"][demo])
+                except EpisodeError as err:
+                    self.problems.append(Problem(str(source.path), demo, err.field, err.reason))
+                    continue
+                checked.hand_moves = checked.hand_moves or bool(
+                    np.ptp(action[:, HAND_SLICE], axis=0).max() > 0
                 )
-            except EpisodeError as err:
-                position += len(source.demos)
-                self.problems.append(Problem(str(source.path), None, err.field, err.reason))
-                continue
-            except Exception as err:  # robosuite / MuJoCo build errors have no common base class
-                position += len(source.demos)
-                reason = f"robosuite could not build the recording's env ({type(err).__name__}: {err})"
-                self.problems.append(Problem(str(source.path), None, "env_info", reason))
-                continue
-            hand = file_hand
-            fps = fps or self._fps(source)
-            kept_sources.append(source)
-            actions_from[str(source.path)] = getattr(
-                reader, "actions_from", "commanded (recorded states replayed)"
-            )
-            if source.kind != ROBOSUITE and "measured" in actions_from[str(source.path)]:
-                logger.warning(
-                    "%s: EEF actions are measured pose changes between observations, not the commanded "
-                    "deltas (%s)",
-                    source.path,
-                    "the file keeps no simulator states"
-                    if robosuite_available()
-                    else "robosuite is not installed",
+                checked.episodes.append(
+                    PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
                 )
-            task = self._task(source)
-            with h5py.File(source.path, "r") as f:
-                for demo in source.demos:
-                    position += 1
-                    if selected is not None and position not in selected:
-                        continue
-                    try:
-                        state, action, _ = self._checked_arrays(reader, source.kind, f["data"][demo])
-                    except EpisodeError as err:
-                        self.problems.append(Problem(str(source.path), demo, err.field, err.reason))
-                        continue
-                    hand_moves = hand_moves or bool(np.ptp(action[:, 6:12], axis=0).max() > 0)
-                    planned.append(
-                        PlannedEpisode(position, str(source.path), demo, source.kind, task, len(state))
+                if self.opt.environment_state and checked.env_state_names is None:
+                    checked.env_state_names = self._env_state_names(
+                        reader, f["data"][demo], self.opt.environment_state
                     )
-                    if self.opt.environment_state and env_state_names is None:
-                        env_state_names = self._env_state_names(
-                            reader, f["data"][demo], self.opt.environment_state
-                        )
-        if self.opt.environment_state and planned and env_state_names is None:
-            raise SystemExit(
-                f"--environment-state {self.opt.environment_state}: no episode has an environment state "
-                "(robomimic files without simulator states: obs/object, and only in the 'object' layout)"
+
+    def _refuse_unconvertible(self, checked: _CheckedInputs) -> None:
+        """Stop before anything is written when what passed the checks cannot make a dataset."""
+        layout = self.opt.environment_state
+        if layout and checked.episodes and checked.env_state_names is None:
+            raise UserError(
+                f"--environment-state {layout}: no episode has an environment state in this layout",
+                fix="robomimic files without simulator states have only obs/object, and only in the 'object' "
+                "layout: convert them with --environment-state object, or without it",
             )
-        if self.opt.workers > 1:
-            _close_readers()  # workers build their own; free this process's simulators
-        if not planned:
-            raise SystemExit(self._summary_text([], 0) + "\nnothing to convert")
-        if not hand_moves:
-            raise SystemExit(
-                self._summary_text([], 0) + "\nerror: the commanded hand never moves in any episode "
-                "(actions, the hand's 6 targets), so γ has no range to be calibrated on; convert "
-                "demonstrations that grasp"
-            )
-        image_shapes = self._image_shapes(kept_sources, planned)
+        skipped = "".join(f"\n  skipped: {p}" for p in self.problems)
+        require(
+            bool(checked.episodes),
+            f"nothing to convert into {self.root}",
+            fix=f"mend or leave out these inputs, or select other --episodes:{skipped}",
+        )
+        require(
+            checked.hand_moves,
+            "the commanded hand never moves in any episode (actions, the hand's 6 targets), so γ has no "
+            "range to be calibrated on",
+            fix=f"convert demonstrations that grasp{skipped}",
+        )
+
+    def _describe(self, checked: _CheckedInputs) -> dict:
+        """The plan kept in the staging folder: inputs, options, episodes and the dataset's features."""
+        image_shapes = self._image_shapes(checked.sources, checked.episodes)
+        hand = checked.hand
         return {
             "inputs": [
                 {
                     "path": str(s.path),
                     "sha256": s.sha256,
                     "kind": s.kind,
-                    "actions": actions_from[str(s.path)],
+                    "actions": checked.actions_from[str(s.path)],
                 }
-                for s in kept_sources
+                for s in checked.sources
             ],
-            "sources": {str(s.path): _source_dict(s) for s in kept_sources},
+            "sources": {str(s.path): _source_dict(s) for s in checked.sources},
             "options": _options_fingerprint(self.opt),
-            "fps": int(fps),
+            "fps": int(checked.fps),
             "hand": hand,
-            "robot_type": self._embodiment(kept_sources[0], hand),
+            "robot_type": self._embodiment(checked.sources[0], hand),
             "features": contract_features(
-                get_hand_model(hand), image_shapes, self.opt.use_videos, env_state_names
+                get_hand_model(hand), image_shapes, self.opt.use_videos, checked.env_state_names
             ),
-            "episodes": [asdict(e) for e in planned],
+            "episodes": [asdict(e) for e in checked.episodes],
             "problems": [p.to_dict() for p in self.problems],
         }
 
@@ -576,7 +494,7 @@ class Converter:
                 self._run_pool(jobs, bar)
         except KeyboardInterrupt:
             bar.close()
-            print("\ninterrupted: finishing the episodes converted so far", file=sys.stderr)
+            logger.warning("interrupted: finishing the episodes converted so far")
             return False
         bar.close()
         return True
@@ -585,7 +503,7 @@ class Converter:
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(self.opt.workers, mp_context=context, initializer=_init_worker) as pool:
+        with ProcessPoolExecutor(self.opt.workers, mp_context=context, initializer=init_worker) as pool:
             pending = {pool.submit(convert_episode, job): job for job in jobs}
             try:
                 while pending:
@@ -677,8 +595,8 @@ class Converter:
             code = EXIT_SKIPPED
         else:
             code = EXIT_UNVERIFIED
-        print(self._summary_text(converted, seconds, problems, verification, status))
-        return ConversionResult(self.root, len(converted), frames, problems, report, code)
+        summary = self._summary_text(converted, seconds, problems, verification, status)
+        return ConversionResult(self.root, len(converted), frames, problems, report, code, summary)
 
     def _summary_text(self, converted, seconds, problems=None, verification=None, status="") -> str:
         problems = self.problems if problems is None else problems
@@ -741,18 +659,26 @@ def convert(inputs: list[str | Path], options: ConvertOptions) -> ConversionResu
     with root_lock(converter.root):
         finished = converter.check_root()
         if finished is not None:
-            print(f"{converter.root}: already converted ({len(finished['converted'])} episodes)")
+            summary = f"{converter.root}: already converted ({len(finished['converted'])} episodes)"
+            logger.info(summary)
             code = EXIT_SKIPPED if finished["skipped"] else EXIT_OK
             skipped = [Problem(**p) for p in finished["skipped"]]
             return ConversionResult(
-                converter.root, len(finished["converted"]), finished["frames"], skipped, finished, code
+                converter.root,
+                len(finished["converted"]),
+                finished["frames"],
+                skipped,
+                finished,
+                code,
+                summary,
             )
         try:
             plan = converter.load_or_write_plan(converter.plan())
             complete = converter.write_parts(plan)
         finally:
-            _close_readers()
+            close_readers()
         result = converter.finish(plan, complete, started)
+    logger.info(result.summary)
     if options.push_to_hub and complete:
         push(result.root, options, result.report)
     return result

@@ -17,21 +17,19 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot_index.converters.problems import EpisodeError
 
 from lerobot_index.envs.actions import action_names, state_names
+from lerobot_index.features import HAND_DIMS, HAND_HISTORY_KEY, HAND_HISTORY_STEPS
 from lerobot_index.intent import HandModel
 
-STATE_KEY = "observation.state"
-HAND_HISTORY_KEY = "observation.hand_history"
-ENV_STATE_KEY = "observation.environment_state"
 IMAGE_PREFIX = "observation.images."
-HISTORY = 3
 DONE_FILE = "index_part_done.json"
 DATASET_DIRS = ("data", "meta", "videos")
 
 
-def hand_history(hand_q: np.ndarray, steps: int = HISTORY) -> np.ndarray:
+def hand_history(hand_q: np.ndarray, steps: int = HAND_HISTORY_STEPS) -> np.ndarray:
     """(T, 6) measured hand joints -> (T, 6·steps): t-2, t-1, t (oldest first), edge-padded at the start,
     exactly as the env wrapper builds `hand_history` at evaluation."""
     padded = np.concatenate([np.repeat(hand_q[:1], steps - 1, axis=0), hand_q])
@@ -57,16 +55,18 @@ def contract_features(
         for role, shape in image_shapes.items()
     }
     features |= {
-        STATE_KEY: {"dtype": "float32", "shape": (12,), "names": state_names(hand)},
+        OBS_STATE: {"dtype": "float32", "shape": (12,), "names": state_names(hand)},
         HAND_HISTORY_KEY: {
             "dtype": "float32",
-            "shape": (6 * HISTORY,),
-            "names": [f"{j}_t{-k}" if k else f"{j}_t" for k in range(HISTORY - 1, -1, -1) for j in joints],
+            "shape": (HAND_DIMS * HAND_HISTORY_STEPS,),
+            "names": [
+                f"{j}_t{-k}" if k else f"{j}_t" for k in range(HAND_HISTORY_STEPS - 1, -1, -1) for j in joints
+            ],
         },
-        "action": {"dtype": "float32", "shape": (12,), "names": action_names(hand)},
+        ACTION: {"dtype": "float32", "shape": (12,), "names": action_names(hand)},
     }
     if env_state_names:
-        features[ENV_STATE_KEY] = {
+        features[OBS_ENV_STATE] = {
             "dtype": "float32",
             "shape": (len(env_state_names),),
             "names": list(env_state_names),
@@ -94,7 +94,7 @@ def write_part(
 
     if part_dir.exists():  # an interrupted part: ours, never finished
         shutil.rmtree(part_dir)
-    length = len(numeric[STATE_KEY])
+    length = len(numeric[OBS_STATE])
     ds = LeRobotDataset.create(
         repo_id,
         fps=fps,

@@ -8,7 +8,8 @@ import logging
 import sys
 from pathlib import Path
 
-from lerobot_index.envs.tasks import ENVIRONMENT_STATE_LAYOUTS
+from lerobot_index.cli_options import add_options, given_options
+from lerobot_index.envs.tasks import EVAL_SEED
 
 
 def _parse_slice(text: str) -> tuple[int, int]:
@@ -57,7 +58,7 @@ def _parse_cameras(text: str) -> dict[str, str]:
     for item in text.split(","):
         role, sep, name = item.strip().partition("=")
         if not sep or not role or not name:
-            raise SystemExit(f"--cameras: {item!r} is not role=camera_name (e.g. global=agentview)")
+            raise argparse.ArgumentTypeError(f"{item!r} is not role=camera_name (e.g. global=agentview)")
         cameras[role] = name
     return cameras
 
@@ -71,35 +72,18 @@ def _parse_camera_fovy(text: str) -> dict[str, float | None]:
         except ValueError:
             sep = ""
         if not sep or not role:
-            raise SystemExit(f"--camera-fovy: {item!r} is not role=degrees or role=none (e.g. global=25)")
+            raise argparse.ArgumentTypeError(f"{item!r} is not role=degrees or role=none (e.g. global=25)")
     return fovy
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
     from lerobot_index.converters.convert import ConvertOptions, convert
-    from lerobot_index.converters.sources import parse_episode_selection
 
-    options = ConvertOptions(
-        repo_id=args.repo_id,
-        root=Path(args.root),
-        fps=args.fps,
-        image_size=args.image_size,
-        use_videos=not args.no_videos,
-        cameras=_parse_cameras(args.cameras),
-        camera_fovy=_parse_camera_fovy(args.camera_fovy) if args.cameras.strip().lower() != "none" else {},
-        environment_state=args.environment_state,
-        hand=args.hand,
-        task_text=args.task_text,
-        aperture=args.aperture,
-        workers=args.workers,
-        resume=args.resume,
-        episodes=parse_episode_selection(args.episodes),
-        hand_action_slice=_parse_slice(args.hand_action_slice) if args.hand_action_slice else None,
-        push_to_hub=args.push_to_hub,
-        private=args.private,
-        branch=args.branch,
-    )
-    return convert(args.inputs, options).exit_code
+    given = given_options(args, ConvertOptions)
+    if given.get("cameras") == {}:  # a state-only dataset renders no camera, at any field of view
+        given.setdefault("camera_fovy", {})
+    result = convert(args.inputs, ConvertOptions(**given))
+    return result.exit_code
 
 
 def _named_dirs(items: list[str]) -> dict[str, Path]:
@@ -223,23 +207,8 @@ def _eval_env_overrides(args: argparse.Namespace) -> dict:
 def _cmd_eval(args: argparse.Namespace) -> int:
     from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
 
-    summary = evaluate_policy(
-        EvalSettings(
-            policy_path=Path(args.policy_path),
-            output_dir=Path(args.output_dir),
-            tasks=[t.strip() for t in args.tasks.split(",") if t.strip()],
-            hand=args.hand,
-            n_episodes=args.n_episodes,
-            seed=args.seed,
-            max_videos=args.max_videos,
-            max_recordings=args.max_recordings,
-            episode_length=args.episode_length,
-            device=args.device,
-            workers=args.workers,
-            env_overrides=_eval_env_overrides(args),
-            allow_other_hand=args.allow_other_hand,
-        )
-    )
+    given = given_options(args, EvalSettings)
+    summary = evaluate_policy(EvalSettings(**given, env_overrides=_eval_env_overrides(args)))
     print(json.dumps({"per_task": summary["per_task"], "pooled": summary["pooled"]}, indent=2))
     return 0
 
@@ -290,14 +259,8 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
-
-    parser = argparse.ArgumentParser(prog="lerobot-index", description=__doc__)
-    parser.add_argument("-v", "--verbose", action="store_true")
-    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_demo(sub) -> None:
+    """`lerobot-index demo`."""
     demo = sub.add_parser("demo", help="the main job on the embedded default data (see README)")
     demo.add_argument("--output-dir", default="outputs/demo", help="report and intermediate results")
     demo.add_argument("--quick", action="store_true", help="minute-scale smoke version")
@@ -308,6 +271,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="what the policy reads: proprioception and the cube's pose (state), or two 64² cameras too",
     )
     demo.set_defaults(func=_cmd_demo)
+
+
+def _add_annotate(sub) -> None:
+    """`lerobot-index annotate`."""
+    from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
 
     ann = sub.add_parser(
         "annotate", help="add index.gamma / index.aperture to a LeRobotDataset (writes a copy)"
@@ -338,8 +306,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ann.set_defaults(func=_cmd_annotate)
 
+
+def _add_collect(sub) -> None:
+    """`lerobot-index collect`."""
     col = sub.add_parser("collect", help="scripted expert demonstrations into a robosuite demo.hdf5")
-    col.add_argument("--task", default="Lift", help="Lift or Stack")
+    col.add_argument("--task", default="Lift", help="Lift, Stack, PickPlaceCan or NutAssemblyRound")
     col.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
     col.add_argument("--episodes", type=int, default=50, help="successful demos wanted in the file")
     col.add_argument("--out", required=True, help="demo.hdf5 path; an existing file is appended to (resume)")
@@ -352,6 +323,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     col.set_defaults(func=_cmd_collect)
 
+
+def _add_convert(sub) -> None:
+    """`lerobot-index convert`."""
+    from lerobot_index.converters.convert import ConvertOptions
+    from lerobot_index.converters.sources import parse_episode_selection
+
     conv = sub.add_parser(
         "convert",
         help="robosuite / robomimic HDF5 demonstrations -> LeRobotDataset v3 with γ",
@@ -359,74 +336,46 @@ def build_parser() -> argparse.ArgumentParser:
         "meta/index_conversion_report.json), 3 verification failed, 130 interrupted (rerun with --resume).",
     )
     conv.add_argument("inputs", nargs="+", help="HDF5 files, directories or globs")
-    conv.add_argument("--repo-id", required=True, help="dataset id, e.g. me/gr1_lift")
-    conv.add_argument("--root", required=True, help="output dataset directory (never overwritten)")
-    conv.add_argument("--fps", type=int, default=None, help="default: the recording's control rate")
-    conv.add_argument("--image-size", type=int, default=128, help="rendered size (robosuite input)")
-    conv.add_argument(
-        "--no-videos",
-        action="store_true",
-        help="store camera frames as PNG in the parquet files (larger; no video decoding when training)",
+    add_options(
+        conv,
+        ConvertOptions,
+        skip=("progress",),
+        parsers={
+            "cameras": _parse_cameras,
+            "camera_fovy": _parse_camera_fovy,
+            "episodes": parse_episode_selection,
+            "hand_action_slice": _parse_slice,
+        },
+        helps={
+            "cameras": "role=camera pairs; robomimic reads obs/<camera>_image; none = no cameras (a "
+            "state-only dataset, nothing rendered)",
+            "camera_fovy": "role=degrees pairs: the vertical field of view each camera is rendered with "
+            "(none = the camera's own; robosuite input); the defaults are the robosuite_dex env's",
+            "episodes": "subset: '0,3,5' or '0:10' (positions over all inputs)",
+            "hand_action_slice": "robomimic: 'lo:hi' of the hand in actions; none = by the action's size",
+            "use_videos": "store camera frames as PNG in the parquet files: 7.5x the disk, but no video "
+            "decoding when training (a small policy's CPU update is mostly decoding)",
+        },
+        flags={"use_videos": "--no-videos"},
     )
-    conv.add_argument(
-        "--cameras",
-        default="global=agentview,wrist=robot0_eye_in_right_hand",
-        help="role=camera pairs; robomimic reads obs/<camera>_image; none = no cameras (a state-only "
-        "dataset, nothing rendered)",
-    )
-    conv.add_argument(
-        "--camera-fovy",
-        default="global=none,wrist=none",
-        help="role=degrees pairs: the vertical field of view each camera is rendered with (none = the "
-        "camera's own; robosuite input). The defaults are the robosuite_dex env's",
-    )
-    conv.add_argument(
-        "--environment-state",
-        default=None,
-        choices=tuple(ENVIRONMENT_STATE_LAYOUTS),
-        help="also write observation.environment_state, recomputed from each state: 'object' = robosuite's "
-        "object-state observable (task-specific size; robomimic: the stored obs/object), 'task' = 16 "
-        "task-agnostic values (object pose, reach, goal; one size for every task)",
-    )
-    conv.add_argument("--hand", default=None, help="hand model (default: from the recording's gripper)")
-    conv.add_argument("--task-text", default=None, help="language instruction for every episode")
-    conv.add_argument("--aperture", choices=("unsigned", "signed"), default="unsigned")
-    conv.add_argument("--workers", type=int, default=1)
-    conv.add_argument("--resume", action="store_true", help="continue an interrupted conversion")
-    conv.add_argument(
-        "--episodes", default=None, help="subset: '0,3,5' or '0:10' (positions over all inputs)"
-    )
-    conv.add_argument("--hand-action-slice", default=None, help="robomimic: 'lo:hi' of the hand in actions")
-    conv.add_argument("--push-to-hub", action="store_true")
-    conv.add_argument("--private", action="store_true")
-    conv.add_argument("--branch", default=None)
     conv.set_defaults(func=_cmd_convert)
 
+
+def _add_eval(sub) -> None:
+    """`lerobot-index eval`."""
+    from lerobot_index.analysis.evaluate import EvalSettings
+
     ev = sub.add_parser("eval", help="evaluate a LeRobot policy checkpoint with the reach/grasp/task funnel")
-    ev.add_argument("--policy-path", required=True, help="pretrained_model/ folder of a checkpoint")
-    ev.add_argument("--output-dir", required=True, help="episodes.json, funnel.json and videos go here")
-    ev.add_argument(
-        "--tasks", default="Lift", help="comma-separated: Lift,Stack,PickPlaceCan,NutAssemblyRound"
-    )
-    ev.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
-    ev.add_argument("--n-episodes", type=int, default=50, help="episodes per task (seeds seed..seed+n-1)")
-    ev.add_argument("--seed", type=int, default=1000, help="first episode seed")
-    ev.add_argument("--max-videos", type=int, default=10, help="episodes per task rendered to mp4")
-    ev.add_argument(
-        "--max-recordings",
-        type=int,
-        default=0,
-        help="episodes per task written as rerun recordings (recordings/<task>/eval_episode_<i>.rrd)",
-    )
-    ev.add_argument(
-        "--workers", type=int, default=1, help="processes sharing the episodes (same records as 1)"
-    )
-    ev.add_argument("--episode-length", type=int, default=None, help="control steps (default: task horizon)")
-    ev.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
-    ev.add_argument(
-        "--allow-other-hand",
-        action="store_true",
-        help="evaluate an InDex policy with another hand than the one it was trained for",
+    add_options(
+        ev,
+        EvalSettings,
+        skip=(
+            "env_overrides",
+            "policy_overrides",
+            "same_initial_state",
+            "skip_unread_renders",
+            "torch_threads",
+        ),
     )
     ev.add_argument(
         "--ready-hand",
@@ -441,11 +390,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.set_defaults(func=_cmd_eval)
 
+
+def _add_funnel(sub) -> None:
+    """`lerobot-index funnel`."""
     fun = sub.add_parser("funnel", help="the paper's reach/grasp/task table from eval folders, with a plot")
     fun.add_argument("evals", nargs="+", help="`lerobot-index eval` output folders, optionally NAME=FOLDER")
     fun.add_argument("--output-dir", default="outputs/funnel")
     fun.set_defaults(func=_cmd_funnel)
 
+
+def _add_placements(sub) -> None:
+    """`lerobot-index placements`."""
     pl = sub.add_parser(
         "placements", help="each rollout's deepest funnel event at its object's initial position, as a plot"
     )
@@ -453,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", default="outputs/placements.png")
     pl.set_defaults(func=_cmd_placements)
 
+
+def _add_contact_aligned(sub) -> None:
+    """`lerobot-index contact-aligned`."""
     ca = sub.add_parser(
         "contact-aligned", help="γ̂, closure and contacts aligned to first contact, with a plot"
     )
@@ -462,12 +420,15 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--hand", default="fdh6")
     ca.set_defaults(func=_cmd_contact_aligned)
 
+
+def _add_sweep_gamma(sub) -> None:
+    """`lerobot-index sweep-gamma`."""
     sw = sub.add_parser("sweep-gamma", help="task success vs a shift of γ̂ (the paper's timing intervention)")
     sw.add_argument("--policy-path", required=True, help="an InDex pretrained_model/ folder")
     sw.add_argument("--tasks", default="Lift")
     sw.add_argument("--n-episodes", type=int, default=50, help="per task and offset (same seeds for all)")
     sw.add_argument("--offsets", default=",".join(str(k) for k in range(-12, 13, 3)))
-    sw.add_argument("--seed", type=int, default=1000)
+    sw.add_argument("--seed", type=int, default=EVAL_SEED)
     sw.add_argument("--episode-length", type=int, default=None)
     sw.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
     sw.add_argument("--workers", type=int, default=1, help="eval processes (same records as 1)")
@@ -475,6 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--output-dir", default="outputs/sweep_gamma")
     sw.set_defaults(func=_cmd_sweep_gamma)
 
+
+def _add_compare(sub) -> None:
+    """`lerobot-index compare`."""
     cmp = sub.add_parser(
         "compare",
         help="train and evaluate InDex, its ablations, ACT and Diffusion Policy on one dataset (resumable)",
@@ -498,17 +462,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp.set_defaults(func=_cmd_compare)
 
+
+def _add_trajectories(sub) -> None:
+    """`lerobot-index trajectories`."""
     tr = sub.add_parser(
         "trajectories", help="stochastic rollouts from one initial state: EEF paths, γ̂ by phase"
     )
     tr.add_argument("--policy-path", required=True)
     tr.add_argument("--task", default="Lift")
     tr.add_argument("--n-rollouts", type=int, default=50)
-    tr.add_argument("--seed", type=int, default=1000, help="the env seed of the nominal initial state")
+    tr.add_argument("--seed", type=int, default=EVAL_SEED, help="the env seed of the nominal initial state")
     tr.add_argument("--episode-length", type=int, default=None)
     tr.add_argument("--output-dir", default="outputs/trajectories")
     tr.set_defaults(func=_cmd_trajectories)
 
+
+def _add_viz(sub) -> None:
+    """`lerobot-index viz`."""
     viz = sub.add_parser(
         "viz",
         help="a rerun recording of a dataset episode or a policy rollout (cameras, EEF path, hand, γ, γ̂)",
@@ -525,20 +495,47 @@ def build_parser() -> argparse.ArgumentParser:
     )
     roll.add_argument("--task", default="Lift", help="Lift, Stack, PickPlaceCan or NutAssemblyRound")
     roll.add_argument("--hand", default="fdh6", help="fdh6 or inspire")
-    roll.add_argument("--seed", type=int, default=1000, help="env seed and policy noise seed")
+    roll.add_argument("--seed", type=int, default=EVAL_SEED, help="env seed and policy noise seed")
     roll.add_argument("--episode-length", type=int, default=None, help="control steps (default: horizon)")
     roll.add_argument("--device", default=None, help="cpu / cuda (default: cuda if available)")
     viz.add_argument("--output", default="outputs/viz/episode.rrd")
     viz.set_defaults(func=_cmd_viz)
 
+
+def _add_hands(sub) -> None:
+    """`lerobot-index hands`."""
     hands = sub.add_parser("hands", help="list the hand models and their aperture at open / half / closed")
     hands.set_defaults(func=_cmd_hands)
 
+
+def _add_presets(sub) -> None:
+    """`lerobot-index presets`."""
     presets = sub.add_parser(
         "presets", help="the shipped training presets and their paths (for lerobot-train --config_path=...)"
     )
     presets.add_argument("--path", metavar="NAME", help="print only this preset's path")
     presets.set_defaults(func=_cmd_presets)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lerobot-index", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true")
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_demo(sub)
+    _add_annotate(sub)
+    _add_collect(sub)
+    _add_convert(sub)
+    _add_eval(sub)
+    _add_funnel(sub)
+    _add_placements(sub)
+    _add_contact_aligned(sub)
+    _add_sweep_gamma(sub)
+    _add_compare(sub)
+    _add_trajectories(sub)
+    _add_viz(sub)
+    _add_hands(sub)
+    _add_presets(sub)
     return parser
 
 

@@ -23,12 +23,7 @@ from lerobot.optim.schedulers import (
 )
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
-EEF_DIMS = 6
-"""action[:6]: EEF translation delta (m) and axis-angle rotation delta (rad)."""
-HAND_DIMS = 6
-"""action[6:12]: hand joint targets (rad)."""
-HAND_HISTORY_KEY = "observation.hand_history"
-"""The 3-step hand joint history (18-D), the paper's q_hist."""
+from lerobot_index.features import EEF_DIMS, HAND_DIMS
 
 STAGES = ("1", "2", "joint")
 HEADS = ("index", "native", "direct_projection")

@@ -135,7 +135,7 @@ def test_annotate_cli_writes_an_annotated_copy(tmp_path):
 
 
 def test_convert_names_a_camera_fovy_that_is_not_role_equals_degrees(tmp_path, capsys):
-    with pytest.raises(SystemExit, match="--camera-fovy: 'global=wide'"):
+    with pytest.raises(SystemExit):
         main(
             [
                 "convert",
@@ -148,6 +148,7 @@ def test_convert_names_a_camera_fovy_that_is_not_role_equals_degrees(tmp_path, c
                 "global=wide",
             ]
         )
+    assert "argument --camera-fovy: 'global=wide' is not role=degrees" in capsys.readouterr().err
 
 
 def test_presets_lists_each_shipped_preset_with_a_path_lerobot_train_can_parse(capsys):
@@ -165,3 +166,40 @@ def test_presets_lists_each_shipped_preset_with_a_path_lerobot_train_can_parse(c
     assert TrainPipelineConfig.__dataclass_fields__.keys() >= config.keys()
     assert main(["presets", "--path", "no_such_preset"]) == 2
     assert "index_full_stage1" in capsys.readouterr().err
+
+
+def test_convert_and_eval_flags_take_their_defaults_and_help_from_the_settings_dataclasses(tmp_path):
+    from lerobot_index.converters.convert import ConvertOptions
+
+    from lerobot_index.analysis.evaluate import EvalSettings
+    from lerobot_index.cli import build_parser
+    from lerobot_index.cli_options import given_options
+
+    parser = build_parser()
+    convert = ["convert", "a.hdf5", "--repo-id", "me/x", "--root", str(tmp_path / "ds")]
+    args = parser.parse_args(convert)
+    assert ConvertOptions(**given_options(args, ConvertOptions)) == ConvertOptions("me/x", tmp_path / "ds")
+    args = parser.parse_args([*convert, "--no-videos", "--cameras", "none", "--episodes", "0:3", "--resume"])
+    options = ConvertOptions(**given_options(args, ConvertOptions))
+    assert (options.use_videos, options.cameras, options.episodes, options.resume) == (
+        False,
+        {},
+        [0, 1, 2],
+        True,
+    )
+
+    (tmp_path / "policy").mkdir()
+    (tmp_path / "policy" / "config.json").write_text("{}")
+    args = parser.parse_args(
+        ["eval", "--policy-path", str(tmp_path / "policy"), "--output-dir", str(tmp_path)]
+    )
+    assert EvalSettings(**given_options(args, EvalSettings)) == EvalSettings(tmp_path / "policy", tmp_path)
+    args = parser.parse_args(
+        ["eval", "--policy-path", str(tmp_path / "policy"), "--output-dir", "o", "--tasks", "Lift, Stack"]
+    )
+    assert EvalSettings(**given_options(args, EvalSettings)).tasks == ["Lift", "Stack"]
+
+    subcommands = parser._subparsers._group_actions[0].choices
+    for name in ("convert", "eval"):
+        flags = [a for a in subcommands[name]._actions if a.option_strings and a.dest != "help"]
+        assert flags and all(a.help for a in flags), [a.dest for a in flags if not a.help]

@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from lerobot_index.analysis.intervals import funnel_with_intervals
 from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
-from lerobot_index.envs.tasks import TASK_STATE_NAMES
+from lerobot_index.envs.tasks import EVAL_SEED, TASK_STATE_NAMES
 from lerobot_index.errors import require
 
 logger = logging.getLogger(__name__)
@@ -41,20 +41,24 @@ class EvalSettings:
     policy_path: Path
     """A `pretrained_model/` folder written by lerobot-train (or `save_pretrained`)."""
     output_dir: Path
+    """episodes.json, funnel.json, videos and recordings go here."""
     tasks: list[str] = field(default_factory=lambda: ["Lift"])
+    """Tasks evaluated, comma-separated on the command line: Lift, Stack, PickPlaceCan, NutAssemblyRound."""
     hand: str = "fdh6"
+    """Hand model of the env: fdh6 or inspire (an InDex policy must have been trained for it)."""
     n_episodes: int = 50
     """Episodes per task; episode i of every task uses seed `seed + i`."""
-    seed: int = 1000
+    seed: int = EVAL_SEED
+    """First episode seed (unseen by the demonstrations, which start at seed 0)."""
     max_videos: int = 10
     """Episodes per task rendered to mp4 (LeRobot's usual eval videos)."""
     max_recordings: int = 0
     """Episodes per task written as rerun recordings, `recordings/<task>/eval_episode_<i>.rrd`: both
     cameras, EEF path, hand joints, γ̂, γ and aperture, funnel events (see `lerobot_index.analysis.viz`)."""
     episode_length: int | None = None
-    """None = the task's default horizon."""
+    """Control steps per episode; None = the task's default horizon."""
     device: str | None = None
-    """None = the checkpoint's device if available, else CPU."""
+    """cpu / cuda; None = the checkpoint's device if available, else CPU."""
     env_overrides: dict = field(default_factory=dict)
     """Extra RobosuiteDexEnvConfig fields (e.g. torso_pitch)."""
     policy_overrides: dict = field(default_factory=dict)
@@ -371,7 +375,7 @@ def record_policy_rollout(
     policy_path: Path,
     output: Path,
     task: str = "Lift",
-    seed: int = 1000,
+    seed: int = EVAL_SEED,
     hand: str = "fdh6",
     episode_length: int | None = None,
     device: str | None = None,

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
+from lerobot_index.envs.tasks import EVAL_SEED
 
 OFFSETS = tuple(range(-12, 13, 3))
 
@@ -27,7 +28,7 @@ def sweep_gamma(
     tasks: list[str],
     n_episodes: int = 50,
     offsets: tuple[int, ...] = OFFSETS,
-    seed: int = 1000,
+    seed: int = EVAL_SEED,
     episode_length: int | None = None,
     max_videos: int = 0,
     hand: str = "fdh6",

@@ -15,6 +15,7 @@ import numpy as np
 
 from lerobot_index.analysis.contact_aligned import executed_gamma
 from lerobot_index.analysis.evaluate import EvalSettings, evaluate_policy
+from lerobot_index.envs.tasks import EVAL_SEED
 
 PHASES = ("approach", "grasp", "manipulation")
 
@@ -67,7 +68,7 @@ def trajectories(
     output_dir: Path,
     task: str = "Lift",
     n_rollouts: int = 50,
-    seed: int = 1000,
+    seed: int = EVAL_SEED,
     episode_length: int | None = None,
 ) -> dict:
     output_dir = Path(output_dir)

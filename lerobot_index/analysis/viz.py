@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from lerobot_index.features import HAND_SLICE
+
 if TYPE_CHECKING:
     from lerobot_index.intent import IntentBounds
 
@@ -94,7 +96,7 @@ def hand_joint_names(hand: str) -> list[str]:
     from lerobot_index.converters.writer import state_names
     from lerobot_index.intent import get_hand_model
 
-    return state_names(get_hand_model(hand))[6:12]
+    return state_names(get_hand_model(hand))[HAND_SLICE]
 
 
 def to_uint8_image(chw) -> np.ndarray:
@@ -177,7 +179,9 @@ def record_dataset_episode(repo_id: str, root: Path, episode: int, output: Path)
     task = str(ds[0]["task"])
     calibration = IntentCalibration.from_features(ds.meta.features, str(root))
     intent = HandIntent.from_calibration(calibration, task) if calibration else None
-    recording = EpisodeRecording(output, f"{repo_id}/episode_{episode}", ds.fps, state_names[6:12], task)
+    recording = EpisodeRecording(
+        output, f"{repo_id}/episode_{episode}", ds.fps, state_names[HAND_SLICE], task
+    )
     for i in range(ds.num_frames):
         item = ds[i]
         state, action = item["observation.state"].numpy(), item["action"].numpy()
@@ -186,7 +190,7 @@ def record_dataset_episode(repo_id: str, root: Path, episode: int, output: Path)
             if key in item:
                 scalars[entity] = float(np.asarray(item[key]).reshape(-1)[0])
         if intent is not None:
-            scalars.update(intent_scalars("intent/measured", *(float(x) for x in intent(state[6:12]))))
+            scalars.update(intent_scalars("intent/measured", *(float(x) for x in intent(state[HAND_SLICE]))))
         images = {key.rsplit(".", 1)[-1]: to_uint8_image(item[key]) for key in ds.meta.camera_keys}
         recording.frame(int(item["frame_index"]), images, state, action, scalars, float(item["timestamp"]))
     return recording.close()
@@ -217,8 +221,8 @@ def record_rollout(
             f"{ {k: len(v) for k, v in images.items()} } images"
         )
     states, actions = np.asarray(states, dtype=np.float64), np.asarray(actions, dtype=np.float64)
-    d_cmd, g_cmd = intent(actions[:, 6:12])
-    d_meas, g_meas = intent(states[:, 6:12])
+    d_cmd, g_cmd = intent(actions[:, HAND_SLICE])
+    d_meas, g_meas = intent(states[:, HAND_SLICE])
     chunks = episode.get("gamma_chunks") or []
     gamma_hat = executed_gamma(chunks, n) if chunks else np.full(n, np.nan)
     events: dict[int, list[str]] = {}

@@ -16,12 +16,13 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 from lerobot_index.envs.gym_env import (
     DEFAULT_CAMERA_FOVY,
     DEFAULT_CAMERAS,
-    ENV_STATE_KEY,
+    GYM_ENV_STATE_KEY,
+    GYM_HAND_HISTORY_KEY,
     GYM_ID,
-    HAND_HISTORY_KEY,
 )
 from lerobot_index.envs.tasks import get_task
 from lerobot_index.errors import require
+from lerobot_index.features import HAND_DIMS, HAND_HISTORY_KEY, HAND_HISTORY_STEPS
 from lerobot_index.lerobot_api import gym_settings
 
 if GYM_ID not in gym.registry:
@@ -82,8 +83,10 @@ class RobosuiteDexEnvConfig(EnvConfig):
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(12,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(12,)),
-            HAND_HISTORY_KEY: PolicyFeature(type=FeatureType.STATE, shape=(18,)),
-            ENV_STATE_KEY: PolicyFeature(
+            GYM_HAND_HISTORY_KEY: PolicyFeature(
+                type=FeatureType.STATE, shape=(HAND_DIMS * HAND_HISTORY_STEPS,)
+            ),
+            GYM_ENV_STATE_KEY: PolicyFeature(
                 type=FeatureType.ENV,
                 shape=(get_task(self.task).environment_state_dim(self.environment_state),),
             ),
@@ -94,8 +97,8 @@ class RobosuiteDexEnvConfig(EnvConfig):
         self.features_map = {
             ACTION: ACTION,
             "agent_pos": OBS_STATE,
-            HAND_HISTORY_KEY: f"observation.{HAND_HISTORY_KEY}",
-            ENV_STATE_KEY: OBS_ENV_STATE,
+            GYM_HAND_HISTORY_KEY: HAND_HISTORY_KEY,
+            GYM_ENV_STATE_KEY: OBS_ENV_STATE,
             "pixels/global": f"{OBS_IMAGES}.global",
             "pixels/wrist": f"{OBS_IMAGES}.wrist",
         }

@@ -21,6 +21,7 @@ import numpy as np
 from lerobot_index.envs.actions import ACTION_DIM, ActionMapper
 from lerobot_index.envs.funnel import GRASP_HOLD_STEPS, REACH_TOLERANCE_M, FunnelTracker
 from lerobot_index.envs.tasks import check_environment_state, get_task
+from lerobot_index.features import HAND_DIMS, HAND_HISTORY_STEPS, HAND_SLICE
 
 # agentview keeps the object in view with the torso leaned (the head camera robot0_robotview loses it);
 # the wrist camera sees the object through the approach and grasp (checked on renders of an approach).
@@ -28,9 +29,10 @@ DEFAULT_CAMERAS = {"global": "agentview", "wrist": "robot0_eye_in_right_hand"}
 # Per-role vertical field of view (degrees) to render with; None = the camera's own (agentview: 45°, where
 # the Lift cube spans ~3 px of a 64² frame; 25° frames just the workspace at ~8 px).
 DEFAULT_CAMERA_FOVY: dict[str, float | None] = {"global": None, "wrist": None}
-HISTORY = 3
-HAND_HISTORY_KEY = "hand_history"
-ENV_STATE_KEY = "environment_state"
+GYM_HAND_HISTORY_KEY = "hand_history"
+"""The gym observation's hand history (`HAND_HISTORY_KEY` in LeRobot's batches)."""
+GYM_ENV_STATE_KEY = "environment_state"
+"""The gym observation's environment state (`OBS_ENV_STATE` in LeRobot's batches)."""
 # The namespace is the package that registers the id on import, as LeRobot 0.7 resolves a missing id (gym
 # namespaces may not contain ".").
 GYM_ID = "lerobot_index/RobosuiteDex-v0"
@@ -86,8 +88,10 @@ class RobosuiteDexEnv(gym.Env):
         pixel_space = gym.spaces.Box(0, 255, (image_size, image_size, 3), dtype=np.uint8)
         spaces = {
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, (12,), dtype=np.float32),
-            HAND_HISTORY_KEY: gym.spaces.Box(-np.inf, np.inf, (6 * HISTORY,), dtype=np.float32),
-            ENV_STATE_KEY: gym.spaces.Box(
+            GYM_HAND_HISTORY_KEY: gym.spaces.Box(
+                -np.inf, np.inf, (HAND_DIMS * HAND_HISTORY_STEPS,), dtype=np.float32
+            ),
+            GYM_ENV_STATE_KEY: gym.spaces.Box(
                 -np.inf, np.inf, (self.task_spec.environment_state_dim(environment_state),), dtype=np.float32
             ),
         }
@@ -98,7 +102,7 @@ class RobosuiteDexEnv(gym.Env):
         self._sim = None
         self._render_next_step = True
         self._mapper: ActionMapper | None = None
-        self._history: deque = deque(maxlen=HISTORY)
+        self._history: deque = deque(maxlen=HAND_HISTORY_STEPS)
         self._frames: dict[str, np.ndarray] = {}
         self._steps = 0
         self._clipped_total = 0
@@ -196,7 +200,7 @@ class RobosuiteDexEnv(gym.Env):
                 "grasp": funnel["grasp"],
                 "is_success": funnel["is_success"],
                 "eef_pos": [round(float(x), 5) for x in info["eef_pos"]],
-                "hand_q": [round(float(x), 4) for x in obs["agent_pos"][6:12]],
+                "hand_q": [round(float(x), 4) for x in obs["agent_pos"][HAND_SLICE]],
                 "action_clipped": mapped.clipped,
             }
         )
@@ -231,15 +235,15 @@ class RobosuiteDexEnv(gym.Env):
 
     def _observation(self, reset: bool = False, render: bool = True) -> dict:
         state = self.sim.state()
-        hand = state[6:12]
+        hand = state[HAND_SLICE]
         if reset:
-            self._history.extend([hand] * HISTORY)  # edge padding at the episode start
+            self._history.extend([hand] * HAND_HISTORY_STEPS)  # edge padding at the episode start
         else:
             self._history.append(hand)
         obs = {
             "agent_pos": state,
-            HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32),
-            ENV_STATE_KEY: self.sim.environment_state(self.environment_state),
+            GYM_HAND_HISTORY_KEY: np.concatenate(list(self._history)).astype(np.float32),
+            GYM_ENV_STATE_KEY: self.sim.environment_state(self.environment_state),
         }
         if self.cameras:
             if render or reset:

@@ -38,6 +38,11 @@ class TaskSpec:
         return len(TASK_STATE_NAMES) if check_environment_state(layout) == "task" else self.object_state_dim
 
 
+EVAL_SEED = 1000
+"""First episode seed of an evaluation: scripted demonstrations are collected from seed 0 on, so seeds from
+here on are unseen by the policies trained on them (a handful of tasks' demos use a few hundred seeds)."""
+
+
 TASK_STATE_PARTS = (
     ("object_pos", "xyz"),
     ("object_quat", "xyzw"),

@@ -24,6 +24,14 @@ DEFAULT_HIGH_PERCENTILE = 98.0
 """Percentile of a task's apertures taken as d_max (the open pre-shape): robust to reset transients."""
 
 
+def gamma_formula(d, d_min, d_max):
+    """γ = clip((d_max - d) / (d_max - d_min), 0, 1) for a float or a tensor (bounds broadcast with `d`): the
+    one place the formula is written."""
+    if isinstance(d, torch.Tensor):
+        return ((d_max - d) / (d_max - d_min)).clamp(0.0, 1.0)
+    return min(max((d_max - d) / (d_max - d_min), 0.0), 1.0)
+
+
 @dataclass(frozen=True)
 class IntentBounds:
     """Calibration bounds of the virtual aperture, in metres, for one (embodiment, task)."""
@@ -44,11 +52,11 @@ class IntentBounds:
     def gamma(self, d: ArrayLike | float) -> ArrayLike | float:
         """γ for apertures `d` (m): 0 at d_max or wider, 1 at d_min or narrower, linear between."""
         if isinstance(d, (float, int)):
-            return float(min(max((self.d_max - d) / (self.d_max - self.d_min), 0.0), 1.0))
+            return float(gamma_formula(float(d), self.d_min, self.d_max))
         t, kind = to_torch(d)
         if not torch.isfinite(t).all():
             raise ValueError("apertures contain NaN or Inf")
-        return from_torch(((self.d_max - t) / (self.d_max - self.d_min)).clamp(0.0, 1.0), kind)
+        return from_torch(gamma_formula(t, self.d_min, self.d_max), kind)
 
     @classmethod
     def from_apertures(

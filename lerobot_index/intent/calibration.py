@@ -28,6 +28,15 @@ ALL_TASKS = "*"
 """Key of the bounds pooled over every task: the fallback for a task the calibration has not seen."""
 
 
+def bounds_key(task: str, known) -> str:
+    """Which of the `known` task keys holds `task`'s bounds: its own, else the pooled `ALL_TASKS`."""
+    if task in known:
+        return task
+    if ALL_TASKS in known:
+        return ALL_TASKS
+    raise KeyError(f"no γ bounds for task {task!r}; calibrated tasks: {sorted(known)}")
+
+
 @dataclass
 class IntentCalibration:
     """Hand model, embodiment and per-task aperture bounds, with how they were obtained."""
@@ -48,11 +57,7 @@ class IntentCalibration:
     """Free-form provenance (episode counts, source files, ...)."""
 
     def bounds_for(self, task: str) -> IntentBounds:
-        if task in self.bounds:
-            return self.bounds[task]
-        if ALL_TASKS in self.bounds:
-            return self.bounds[ALL_TASKS]
-        raise KeyError(f"no γ bounds for task {task!r}; calibrated tasks: {sorted(self.bounds)}")
+        return self.bounds[bounds_key(task, self.bounds)]
 
     @classmethod
     def from_task_apertures(

@@ -19,8 +19,8 @@ import torch
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.processor import EnvTransition, ProcessorStep, ProcessorStepRegistry, TransitionKey
 
-from lerobot_index.intent.bounds import IntentBounds
-from lerobot_index.intent.calibration import ALL_TASKS, IntentCalibration
+from lerobot_index.intent.bounds import IntentBounds, gamma_formula
+from lerobot_index.intent.calibration import ALL_TASKS, IntentCalibration, bounds_key
 from lerobot_index.intent.hand_models import get_hand_model
 
 INDEX_GAMMA_TARGET = "index.gamma_target"
@@ -65,12 +65,7 @@ class IntentProcessorStep(ProcessorStep):
         )
 
     def bounds_for(self, task: str) -> IntentBounds:
-        if task in self.tasks:
-            i = self.tasks.index(task)
-        elif ALL_TASKS in self.tasks:
-            i = self.tasks.index(ALL_TASKS)
-        else:
-            raise KeyError(f"IntentProcessorStep: no γ bounds for task {task!r}; known tasks: {self.tasks}")
+        i = self.tasks.index(bounds_key(task, self.tasks))
         return IntentBounds(float(self._d_min[i]), float(self._d_max[i]))
 
     def gamma(self, action: torch.Tensor, task: str | list[str] | tuple[str, ...] | None) -> torch.Tensor:
@@ -91,7 +86,7 @@ class IntentProcessorStep(ProcessorStep):
         shape = (len(tasks),) + (1,) * (aperture.ndim - 1)
         d_min = torch.tensor([b.d_min for b in per], dtype=aperture.dtype, device=aperture.device).view(shape)
         d_max = torch.tensor([b.d_max for b in per], dtype=aperture.dtype, device=aperture.device).view(shape)
-        return ((d_max - aperture) / (d_max - d_min)).clamp(0.0, 1.0)
+        return gamma_formula(aperture, d_min, d_max)
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         action = transition.get(TransitionKey.ACTION)

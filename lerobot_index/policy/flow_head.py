@@ -28,7 +28,7 @@ import torch.nn.functional as F
 from lerobot.policies.common.flow_matching import euler_integrate, sample_noise, sample_time_beta
 from torch import Tensor
 
-from lerobot_index.configuration_index import EEF_DIMS
+from lerobot_index.features import EEF_DIMS
 from lerobot_index.policy.common import masked_mean, zero_padded
 
 VelocityFn = Callable[[Tensor, Tensor], Tensor]

@@ -22,7 +22,7 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.diffusion.modeling_diffusion import DiffusionConditionalUnet1d
 from torch import Tensor, nn
 
-from lerobot_index.configuration_index import HAND_DIMS
+from lerobot_index.features import HAND_DIMS
 from lerobot_index.lerobot_api import make_noise_scheduler
 from lerobot_index.policy.common import masked_mean, mlp, zero_padded
 

@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from lerobot_index.configuration_index import EEF_DIMS, HAND_DIMS, HAND_HISTORY_KEY
+from lerobot_index.features import EEF_DIMS, HAND_DIMS, HAND_HISTORY_KEY
 from lerobot_index.intent.processor import INDEX_GAMMA_TARGET
 from lerobot_index.policy.backbones import BackboneContext, make_backbone
 from lerobot_index.policy.common import masked_mean, mlp, parameters_of

@@ -13,6 +13,7 @@ import pytest
 from lerobot_index.converters.annotate import annotate_dataset
 from lerobot_index.converters.convert import EXIT_OK, EXIT_SKIPPED, convert
 
+from lerobot_index.errors import UserError
 from lerobot_index.intent import IntentCalibration
 from tests.converters.conftest import options
 
@@ -156,7 +157,7 @@ def test_a_dataset_whose_hand_never_moves_is_refused_before_anything_is_written(
             actions[:, -12:] = 0.0
             del f[f"data/{name}/actions"]
             f[f"data/{name}/actions"] = actions
-    with pytest.raises(SystemExit, match="hand never moves"):
+    with pytest.raises(UserError, match="hand never moves"):
         convert([still], options(tmp_path / "out"))
     assert not (tmp_path / "out").exists()
 

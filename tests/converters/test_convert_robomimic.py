@@ -11,6 +11,7 @@ from lerobot_index.converters.convert import EXIT_OK, convert
 from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.dex_sim import PALM_DOWN
+from lerobot_index.errors import UserError
 from lerobot_index.intent import get_hand_model
 from tests.converters.conftest import options
 
@@ -138,7 +139,7 @@ def test_robomimic_environment_state_is_the_stored_object_observation(robomimic_
 
 
 def test_robomimic_files_refuse_the_task_layout_naming_the_field(robomimic_file, tmp_path):
-    with pytest.raises(SystemExit, match=r"--environment-state task.*only in the 'object' layout"):
+    with pytest.raises(UserError, match=r"--environment-state task.*only in the 'object' layout"):
         convert([robomimic_file], options(tmp_path / "ds", environment_state="task"))
 
 
@@ -214,10 +215,12 @@ def test_robomimic_with_states_falls_back_to_observations_without_a_simulator_an
     robomimic_with_states, tmp_path, monkeypatch, caplog
 ):
     from lerobot_index.converters import convert as convert_module
+    from lerobot_index.converters import episode_job
 
-    monkeypatch.setattr(convert_module, "robosuite_available", lambda: False)
-    convert_module._close_readers()
+    for module in (convert_module, episode_job):  # the reader's choice, and the converter's warning
+        monkeypatch.setattr(module, "robosuite_available", lambda: False)
+    episode_job.close_readers()
     # This file stores no pose observations, which the fallback needs: each episode is reported.
-    with pytest.raises(SystemExit, match=r"obs/robot0_eef_pos.*needs robot0_base_to_eef_pos"):
+    with pytest.raises(UserError, match=r"obs/robot0_eef_pos.*needs robot0_base_to_eef_pos"):
         convert([robomimic_with_states], options(tmp_path / "ds"))
     assert "measured pose changes" in caplog.text and "robosuite is not installed" in caplog.text

@@ -12,6 +12,7 @@ from lerobot_index.converters.convert import EXIT_OK, convert, push
 from scipy.spatial.transform import Rotation
 
 from lerobot_index.envs.tasks import TASK_STATE_NAMES
+from lerobot_index.errors import UserError
 from lerobot_index.intent import IntentCalibration, get_hand_model
 from tests.converters.conftest import FOREIGN_ROBOSUITE, IMAGE_SIZE, options
 
@@ -186,7 +187,7 @@ def test_recording_control_rate_becomes_the_dataset_fps(demo_copy, tmp_path):
 
 
 def test_fps_that_contradicts_the_recording_rate_is_reported_not_applied(lift_demos, tmp_path):
-    with pytest.raises(SystemExit, match="recorded at 30 Hz, dataset is 20 fps"):
+    with pytest.raises(UserError, match="recorded at 30 Hz, dataset is 20 fps"):
         convert([lift_demos], options(tmp_path / "wrong", fps=20))
 
 

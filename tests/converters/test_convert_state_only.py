@@ -7,6 +7,7 @@ import numpy as np
 from lerobot_index.converters.convert import EXIT_OK, convert
 
 from lerobot_index.envs.dex_sim import DexSim
+from lerobot_index.errors import UserError
 from tests.converters.conftest import options
 
 
@@ -42,7 +43,7 @@ def test_a_conversion_stopped_in_planning_leaves_nothing_for_the_next_one(lift_d
     its readers, built for its cameras, to the next conversion of the same file in this process."""
     import pytest
 
-    with pytest.raises(SystemExit, match="nothing to convert"):
+    with pytest.raises(UserError, match="nothing to convert"):
         convert([lift_demos], options(tmp_path / "none", episodes=[99]))
     result = convert([lift_demos], options(tmp_path / "state", cameras={}, camera_fovy={}))
     assert result.exit_code == EXIT_OK and result.episodes == 2

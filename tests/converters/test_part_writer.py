@@ -7,9 +7,11 @@ import time
 import av
 import numpy as np
 from lerobot.datasets import video_utils
-from lerobot_index.converters.writer import HAND_HISTORY_KEY, STATE_KEY, contract_features, write_part
+from lerobot.utils.constants import OBS_STATE
+from lerobot_index.converters.writer import contract_features, write_part
 from PIL import Image
 
+from lerobot_index.features import HAND_HISTORY_KEY
 from lerobot_index.intent import get_hand_model
 
 FRAMES = 45
@@ -23,7 +25,7 @@ drops the frame)."""
 def _numeric(length: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(0)
     return {
-        STATE_KEY: rng.normal(size=(length, 12)).astype(np.float32),
+        OBS_STATE: rng.normal(size=(length, 12)).astype(np.float32),
         HAND_HISTORY_KEY: rng.normal(size=(length, 18)).astype(np.float32),
         "action": rng.normal(size=(length, 12)).astype(np.float32),
     }

@@ -2,7 +2,7 @@
 
 import torch
 
-from lerobot_index.configuration_index import EEF_DIMS
+from lerobot_index.features import EEF_DIMS
 from lerobot_index.intent.processor import INDEX_GAMMA_TARGET
 from tests.policy.factories import observation, small_policy, training_batch
 

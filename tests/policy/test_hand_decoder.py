@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from lerobot_index.configuration_index import HAND_DIMS
+from lerobot_index.features import HAND_DIMS
 from lerobot_index.policy.hand_decoder import DecoderCondition, DiffusionHandDecoder
 from tests.policy.factories import small_config
 

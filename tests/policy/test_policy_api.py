@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from lerobot_index.configuration_index import EEF_DIMS
+from lerobot_index.features import EEF_DIMS
 from lerobot_index.policy.flow_head import shift_gamma
 from tests.policy.factories import assert_same, clone, observation, small_policy, training_batch
 

@@ -20,14 +20,13 @@ import torch
 import torch.nn.functional as F
 from lerobot.policies.common.vla_utils import create_sinusoidal_pos_embedding
 from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
-from lerobot.utils.constants import OBS_ENV_STATE
+from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from torch import Tensor, nn
 
-from lerobot_index.configuration_index import HAND_HISTORY_KEY
+from lerobot_index.features import HAND_HISTORY_KEY
 from lerobot_index.policy.backbones.base import BackboneContext, IndexBackbone
 from lerobot_index.policy.common import mlp, parameters_of
 
-STATE_KEY = "observation.state"
 WORD = re.compile(r"[a-z0-9]+")
 
 
@@ -121,7 +120,7 @@ class TinyBackbone(IndexBackbone):
             )
             for key in self.image_keys
         )
-        state = config.input_features.get(STATE_KEY)
+        state = config.input_features.get(OBS_STATE)
         hist = config.input_features.get(HAND_HISTORY_KEY)
         self.state_mlp = mlp([state.shape[0], d, d]) if state is not None else None
         self.hist_mlp = mlp([hist.shape[0], d, d]) if hist is not None else None
@@ -142,7 +141,7 @@ class TinyBackbone(IndexBackbone):
         cameras = zip(self.image_keys, self.cameras, strict=True)
         tokens = [enc(self._image(batch[key])) for key, enc in cameras]
         if self.state_mlp is not None:
-            tokens.append(self.state_mlp(batch[STATE_KEY]))
+            tokens.append(self.state_mlp(batch[OBS_STATE]))
         if self.hist_mlp is not None:
             tokens.append(self.hist_mlp(batch[HAND_HISTORY_KEY]))
         if self.env_state_mlp is not None:
