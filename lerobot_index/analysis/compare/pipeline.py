@@ -305,24 +305,31 @@ class Comparison:
             return [0, self.config.stage_steps(run, 2)]
         return [self.config.stage_steps(run, s) for s in ((1,) if run.single_stage else (1, 2))]
 
-    def eval_command(self, name: str, folder: Path) -> list[str]:
+    def _rollout_command(
+        self, tool: str, run: str, folder: Path, tasks: list[str], episodes: int
+    ) -> list[str]:
+        """`lerobot-index eval` / `sweep-gamma` of a run's checkpoint, with the settings both share."""
         c = self.config
         command = [
             str(Path(sys.executable).parent / "lerobot-index"),
-            "eval",
-            f"--policy-path={self.policy_checkpoint(name)}",
+            tool,
+            f"--policy-path={self.policy_checkpoint(run)}",
             f"--output-dir={folder}",
-            f"--tasks={','.join(c.task_names)}",
+            f"--tasks={','.join(tasks)}",
             f"--hand={c.hand}",
-            f"--n-episodes={c.eval_episodes}",
+            f"--n-episodes={episodes}",
             f"--seed={c.eval_seed}",
-            f"--max-videos={c.max_videos}",
             f"--workers={c.eval_workers}",
             f"--device={c.device}",
         ]
         if c.eval_episode_length is not None:
             command.append(f"--episode-length={c.eval_episode_length}")
         return command
+
+    def eval_command(self, name: str, folder: Path) -> list[str]:
+        c = self.config
+        command = self._rollout_command("eval", name, folder, c.task_names, c.eval_episodes)
+        return [*command, f"--max-videos={c.max_videos}"]
 
     def _eval(self, name: str, folder: Path) -> dict:
         for stale in ("episodes.json", "funnel.json", "videos"):  # of an interrupted attempt
@@ -335,22 +342,9 @@ class Comparison:
 
     def sweep_command(self, folder: Path) -> list[str]:
         c = self.config
-        command = [
-            str(Path(sys.executable).parent / "lerobot-index"),
-            "sweep-gamma",
-            f"--policy-path={self.policy_checkpoint(c.sweep_run)}",
-            f"--output-dir={folder}",
-            f"--tasks={','.join(c.sweep_tasks or c.task_names)}",
-            f"--hand={c.hand}",
-            f"--n-episodes={c.sweep_episodes or c.eval_episodes}",
-            f"--offsets={','.join(str(k) for k in c.sweep_offsets)}",
-            f"--seed={c.eval_seed}",
-            f"--workers={c.eval_workers}",
-            f"--device={c.device}",
-        ]
-        if c.eval_episode_length is not None:
-            command.append(f"--episode-length={c.eval_episode_length}")
-        return command
+        tasks, episodes = c.sweep_tasks or c.task_names, c.sweep_episodes or c.eval_episodes
+        command = self._rollout_command("sweep-gamma", c.sweep_run, folder, tasks, episodes)
+        return [*command, f"--offsets={','.join(str(k) for k in c.sweep_offsets)}"]
 
     def _sweep(self, folder: Path) -> dict:
         command = self.sweep_command(folder)  # resumable itself: finished offsets are kept
