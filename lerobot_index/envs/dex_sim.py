@@ -506,16 +506,18 @@ class DexSim:
         )
 
     def _object_sensor_values(self) -> dict[str, np.ndarray]:
-        # Every active sensor in robosuite's order: object sensors read robot ones (eef_pos) from the cache.
+        # Every enabled sensor, inactive ones included: object sensors read others from the cache (PickPlace
+        # and NutAssembly: each gripper's inverse pose, an enabled but inactive sensor, and the object's own
+        # pose, which comes *after* the object-to-gripper offsets in robosuite's order). robosuite's env keeps
+        # its cache between steps, so there the offsets read the previous update's object pose; here a
+        # second pass gives them this state's. The values are the active object sensors', robosuite's
+        # `object-state`.
+        sensors = [(n, o) for n, o in self.env._observables.items() if o.is_enabled()]
         cache: dict[str, np.ndarray] = {}
-        values: dict[str, np.ndarray] = {}
-        for name, observable in self.env._observables.items():
-            if not (observable.is_enabled() and observable.is_active()):
-                continue
-            cache[name] = np.array(observable._sensor(cache))
-            if observable.modality == "object":
-                values[name] = cache[name]
-        return values
+        for _ in range(2):
+            for name, observable in sensors:
+                cache[name] = np.array(observable._sensor(cache))
+        return {n: cache[n] for n, o in sensors if o.is_active() and o.modality == "object"}
 
     # ---- stepping ------------------------------------------------------------------------------------------
     def hold_vector(self) -> np.ndarray:

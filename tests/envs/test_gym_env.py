@@ -65,6 +65,24 @@ def test_environment_state_is_robosuite_s_object_state_observation(env):
     np.testing.assert_allclose(obs["environment_state"], forced, atol=1e-6)
 
 
+@pytest.mark.parametrize("task", ["PickPlaceCan", "NutAssemblyRound", "Stack"])
+def test_every_task_s_environment_state_is_robosuite_s_object_state_observation(task):
+    """PickPlace and NutAssembly compute the object-to-gripper offsets from an inactive sensor and from the
+    object pose that follows them: read in robosuite's order alone, they were all zero."""
+    from lerobot_index.envs.dex_sim import DexSim, SimConfig
+
+    sim = DexSim(SimConfig(task=task))
+    try:
+        sim.reset(seed=6)
+        forced = sim.env._get_observations(force_update=True)["object-state"]
+        values = dict(zip(sim.object_state_names(), sim.object_state(), strict=True))
+        np.testing.assert_allclose(list(values.values()), forced, atol=1e-6)
+        offsets = [v for name, v in values.items() if "_to_" in name and name.endswith(tuple("012"))]
+        assert offsets and np.abs(offsets).max() > 0.01  # the offsets hold distances, not zeros
+    finally:
+        sim.close()
+
+
 def test_reading_the_environment_state_leaves_robosuite_s_step_observations_unchanged():
     from lerobot_index.envs.dex_sim import DexSim, SimConfig
 
