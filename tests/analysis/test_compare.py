@@ -105,19 +105,30 @@ def test_stage2_starts_from_the_stage1_checkpoint_of_its_run(compared, config):
 
 
 @pytest.mark.slow
-def test_results_table_counts_equal_the_per_episode_records(compared, config):
-    table = json.loads((compared / "results.json").read_text())["table"]
-    for name, run in config.runs.items():
-        episodes = load_episodes(compared / "runs" / name / "eval")
+def test_results_table_counts_equal_the_per_episode_records_pooled_over_training_seeds(compared, config):
+    results = json.loads((compared / "results.json").read_text())
+    table = results["table"]
+    labels = {run.label for run in config.runs.values()}
+    assert results["training_seeds"] == {"InDex (tiny)": [0], "ACT": [0, 1]}
+    for label in labels:
+        runs = [name for name, run in config.runs.items() if run.label == label]
+        episodes = [e for name in runs for e in load_episodes(compared / "runs" / name / "eval")]
         for task in config.task_names:
-            counts = table[run.label]["tasks"][task]["counts"]
+            counts = table[label]["tasks"][task]["counts"]
             mine = [e["funnel"] for e in episodes if e["task"] == task]
-            assert counts["episodes"] == len(mine) == config.eval_episodes
+            assert counts["episodes"] == len(mine) == config.eval_episodes * len(runs)
             for event, key in (("reach", "reached"), ("grasp", "grasped"), ("task", "succeeded")):
                 assert counts[event] == sum(bool(f[key]) for f in mine)
     markdown = (compared / "results.md").read_text()
-    assert all(f"| {run.label} |" in markdown for run in config.runs.values())
+    assert all(f"| {label} |" in markdown for label in labels)
     assert (compared / "funnel.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_each_run_trains_with_its_own_seed(compared, config):
+    for name in config.runs:
+        record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())
+        assert record["config"]["seed"] == config.run_seed(name)
 
 
 @pytest.mark.slow
@@ -178,7 +189,7 @@ def test_shipped_config_plans_every_step_with_existing_presets(tmp_path, name):
             if stage == 1 and run.stage1_from:
                 continue
             flags = comparison.train_flags(run_name, stage)
-            assert f"--batch_size={cfg.batch_size}" in flags and f"--seed={cfg.seed}" in flags
+            assert f"--batch_size={cfg.batch_size}" in flags and f"--seed={cfg.run_seed(run_name)}" in flags
             if stage == 2:  # its own Stage 1, or the one it shares
                 source = tmp_path / "runs" / (run.stage1_from or run_name) / "train_stage1" / "train"
                 assert f"--policy.stage1_checkpoint={source}/checkpoints/last/pretrained_model" in flags
@@ -224,3 +235,20 @@ def test_a_multi_task_config_refuses_robosuite_s_task_specific_object_state():
 
 def test_default_config_trains_every_run_on_the_task_agnostic_state_of_both_tasks():
     assert CompareConfig.load("compare_default").environment_state == "task"
+
+
+def test_two_runs_of_one_label_with_the_same_seed_are_refused():
+    data = json.loads(resolve_config_path(TINY).read_text())
+    runs = {**data["runs"], "act_again": {"label": "ACT", "stage1": "act_baseline", "seed": 1}}
+    with pytest.raises(ValueError, match="training seed 1"):
+        CompareConfig.from_dict({**data, "runs": runs})
+
+
+def test_the_state_track_converts_without_cameras_and_needs_the_object_pose(tmp_path):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    with pytest.raises(ValueError, match="environment_state"):
+        CompareConfig.from_dict({**data, "use_cameras": False})
+    cfg = CompareConfig.from_dict({**data, "use_cameras": False, "environment_state": "object"})
+    options = Comparison(cfg, tmp_path).convert_options()
+    assert options.cameras == {} and options.environment_state == "object"
+    assert Comparison(CompareConfig.load(TINY), tmp_path).convert_options().cameras

@@ -37,6 +37,9 @@ class RunSpec:
     steps_stage2: int | None = None
     overrides: dict = field(default_factory=dict)
     """Policy fields for every stage of this run (`--policy.<key>=<value>`)."""
+    seed: int | None = None
+    """Training seed of this run; None = the configuration's `seed`. The training seeds of one method are
+    runs with the same label and other seeds: the table pools their episodes under that label."""
 
     @property
     def single_stage(self) -> bool:
@@ -56,6 +59,10 @@ class CompareConfig:
     use_videos: bool = True
     """Cameras stored as AV1 videos (LeRobot's default); False = PNG frames: 7.5x the disk, but a 64² sample
     loads ~5x faster, and video decoding is most of a small policy's CPU update."""
+    use_cameras: bool = True
+    """Render the cameras into the dataset and the eval env (the pixel track); False = the state track:
+    nothing is rendered anywhere, and the policies read proprioception, the hand history and
+    `environment_state` (required then)."""
     environment_state: str | None = None
     """Convert with `observation.environment_state` in this layout, which every run then reads (ACT and
     Diffusion Policy natively, InDex's tiny backbone as a context token) and the eval env gives: "task" =
@@ -65,7 +72,7 @@ class CompareConfig:
     device: str = "cpu"
     """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
     seed: int = 0
-    """Training seed of every run."""
+    """Training seed of every run that names none."""
     steps_stage1: int = 1500
     steps_stage2: int = 1000
     steps_single: int | None = None
@@ -136,11 +143,30 @@ class CompareConfig:
             raise ValueError("each task may appear once in `tasks`")
         if self.environment_state is not None:
             check_environment_state(self.environment_state)
+        if not self.use_cameras and self.environment_state is None:
+            raise ValueError(
+                "use_cameras=false needs environment_state: without cameras the policies must read the "
+                'object pose ("task", or "object" for one task)'
+            )
+        runs_by_label: dict[str, set[int]] = {}
+        for name, run in self.runs.items():
+            seeds = runs_by_label.setdefault(run.label, set())
+            seed = self.seed if run.seed is None else run.seed
+            if seed in seeds:
+                raise ValueError(
+                    f"run {name!r}: another run labelled {run.label!r} has training seed {seed}; runs of one "
+                    "label are its training seeds and pool under it"
+                )
+            seeds.add(seed)
         if self.environment_state == "object" and len(self.tasks) > 1:
             raise ValueError(
                 'environment_state="object" differs in size per task, and one dataset holds one size: use '
                 '"task" (the same 16 values on every task) for a configuration of several tasks'
             )
+
+    def run_seed(self, name: str) -> int:
+        seed = self.runs[name].seed
+        return self.seed if seed is None else seed
 
     def stage_steps(self, run: RunSpec, stage: int) -> int:
         if stage == 2:

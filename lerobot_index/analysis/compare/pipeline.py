@@ -232,21 +232,28 @@ class Comparison:
         call = f"collect({task.task!r}, {c.hand!r}, episodes={task.demos}, seed={task.seed})"
         return {"commands": [call], "config": asdict(task), "summary": summary}
 
-    def _convert(self) -> dict:
-        from lerobot_index.converters.convert import EXIT_OK, ConvertOptions, convert
+    def convert_options(self):
+        """The conversion of every task's demos into the comparison's one dataset."""
+        from lerobot_index.converters.convert import ConvertOptions
 
         c = self.config
-        sources = [self.demo_file(t) for t in c.tasks]
-        options = ConvertOptions(
+        return ConvertOptions(
             repo_id=REPO_ID,
             root=self.dataset_root,
             image_size=c.image_size,
             use_videos=c.use_videos,
             aperture=c.aperture,
             environment_state=c.environment_state,
+            **({} if c.use_cameras else {"cameras": {}, "camera_fovy": {}}),
             workers=c.convert_workers,
             resume=True,
         )
+
+    def _convert(self) -> dict:
+        from lerobot_index.converters.convert import EXIT_OK, convert
+
+        sources = [self.demo_file(t) for t in self.config.tasks]
+        options = self.convert_options()
         result = convert(sources, options)
         if result.exit_code != EXIT_OK:
             raise RuntimeError(f"conversion did not complete (exit {result.exit_code}); see its report")
@@ -281,7 +288,7 @@ class Comparison:
             f"--save_freq={max(steps // max(c.checkpoints, 1), 1)}",
             f"--log_freq={max(steps // 30, 1)}",
             f"--num_workers={c.num_workers}",
-            f"--seed={c.seed}",
+            f"--seed={c.run_seed(name)}",
             f"--job_name={name}_stage{stage}",
             *(f"--policy.{k}={_flag_value(v)}" for k, v in overrides.items()),
         ]

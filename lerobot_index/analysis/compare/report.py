@@ -30,14 +30,23 @@ def write_report(comparison: Comparison) -> dict:
     differing = [name for name, s in seeds.items() if s != reference]
     if differing:
         raise RuntimeError(f"runs {differing} were evaluated on other episodes than the others")
-    table = funnel_table({c.runs[name].label: eps for name, eps in episodes.items()})
+    pooled: dict[str, list] = {}  # the training seeds of one method pool under its label
+    for name, eps in episodes.items():
+        pooled.setdefault(c.runs[name].label, []).extend(eps)
+    table = funnel_table(pooled)
     plot(table, comparison.out / "funnel.png")
     sweep = None
     if c.sweep_run is not None and (comparison.out / "sweep_gamma" / "sweep.json").is_file():
         sweep = json.loads((comparison.out / "sweep_gamma" / "sweep.json").read_text())
     results = {
         "table": table,
-        "runs": {name: {**asdict(run), "updates": comparison.updates(name)} for name, run in c.runs.items()},
+        "runs": {
+            name: {**asdict(run), "seed": c.run_seed(name), "updates": comparison.updates(name)}
+            for name, run in c.runs.items()
+        },
+        "training_seeds": {
+            label: sorted(c.run_seed(n) for n in evaluated if c.runs[n].label == label) for label in pooled
+        },
         "not_evaluated": [name for name in c.runs if name not in evaluated],
         "eval_seeds": {t: sorted({s for task, s in reference if task == t}) for t in c.task_names},
         "sweep_gamma": sweep,
@@ -63,8 +72,13 @@ def _results_markdown(results: dict, table_md: str) -> str:
         f"- command: `{results['command']}`",
         f"- commit: `{git['commit']}`" + (" (uncommitted changes)" if git["dirty"] else ""),
         f"- machine: {json.dumps(results['machine'])}",
-        "- data: " + ", ".join(f"{t['task']} {t['demos']} demos" for t in c["tasks"]) + f" ({c['hand']}, "
-        f"{c['image_size']}² cameras); batch {c['batch_size']}, seed {c['seed']}, device {c['device']}",
+        "- data: "
+        + ", ".join(f"{t['task']} {t['demos']} demos" for t in c["tasks"])
+        + f" ({c['hand']}, "
+        + (f"{c['image_size']}² cameras" if c["use_cameras"] else "no cameras")
+        + f", environment state {c['environment_state'] or 'none'}); batch {c['batch_size']}, device "
+        f"{c['device']}; training seeds per method: "
+        + ", ".join(f"{label} {seeds}" for label, seeds in results["training_seeds"].items()),
         f"- eval: {c['eval_episodes']} episodes per task, seeds {c['eval_seed']}–"
         f"{c['eval_seed'] + c['eval_episodes'] - 1}, the same for every run",
         "",
@@ -80,8 +94,8 @@ def _results_markdown(results: dict, table_md: str) -> str:
         "",
         "## Runs",
         "",
-        "| run | stages (preset: updates) | wall (min) |",
-        "|---|---|---|",
+        "| run | seed | stages (preset: updates) | wall (min) |",
+        "|---|---|---|---|",
     ]
     for name, run in results["runs"].items():
         walls = {k: v for k, v in results["wall_s"].items() if k.startswith(f"runs/{name}/")}
@@ -90,7 +104,7 @@ def _results_markdown(results: dict, table_md: str) -> str:
         if run["stage1_from"]:
             stages.insert(0, f"Stage 1 of {run['stage1_from']}")
         wall = " + ".join(f"{k.rsplit('/', 1)[1]} {v / 60:.1f}" for k, v in walls.items())
-        lines.append(f"| {run['label']} (`{name}`) | {', '.join(stages)} | {wall} |")
+        lines.append(f"| {run['label']} (`{name}`) | {run['seed']} | {', '.join(stages)} | {wall} |")
     sweep = results["sweep_gamma"]
     if sweep:
         offsets = sweep["offsets"]
