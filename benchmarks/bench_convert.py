@@ -42,13 +42,14 @@ print(json.dumps({"frames": result.frames, "seconds": seconds, "exit": result.ex
 """
 
 
-def ensure_demos() -> None:
-    if DEMOS.exists():
+def ensure_demos(path: Path = DEMOS, episodes: int = 50) -> None:
+    """Scripted Lift demos at `path` (collected once, then reused)."""
+    if path.exists():
         return
     from lerobot_index.experts.collect import collect
 
-    CACHE.mkdir(exist_ok=True)
-    collect("Lift", "fdh6", episodes=50, out=DEMOS, seed=0, workers=2)
+    path.parent.mkdir(exist_ok=True)
+    collect("Lift", "fdh6", episodes=episodes, out=path, seed=0, workers=2)
 
 
 def run_convert(workers: int, episodes: int) -> dict:

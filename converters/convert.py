@@ -3,7 +3,8 @@
     convert(["data/lift.hdf5"], ConvertOptions(repo_id="me/lift", root=Path("datasets/lift")))
 
 Order of work: (1) open and check every input, one episode at a time (`Converter.plan`); (2) write each
-episode as a finished part (`episode_job.py`, `writer.py`), in parallel with `workers`; (3) merge the parts
+episode as a finished part (`episode_job.py`, `writer.py`), in `tasks` datatrove shards on this machine or
+on Slurm (`sharded.py`); (3) merge the parts
 in source order, add γ exactly as `lerobot-index annotate` does (`annotate.py`: calibrated on the episodes
 that were converted, and only on them; stored with the `index.gamma` feature), install the result in
 `root`, write the dataset card and `meta/index_conversion_report.json`, and verify the result against the
@@ -19,12 +20,13 @@ existing dataset at `root` is never overwritten or deleted.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import logging
 import os
 import shutil
+import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -34,12 +36,19 @@ from lerobot_index.converters.annotate import annotate_dataset
 from lerobot_index.converters.episode_job import (
     PlannedEpisode,
     close_readers,
-    convert_episode,
-    init_worker,
     reader_for,
     robosuite_available,
 )
 from lerobot_index.converters.problems import EpisodeError, Problem
+from lerobot_index.converters.sharded import (
+    DATATROVE_DIR,
+    SlurmSettings,
+    failed_file,
+    part_dir,
+    pending_jobs,
+    run_local,
+    submit_slurm,
+)
 from lerobot_index.converters.sources import ROBOSUITE, SourceFile, expand_inputs, open_source
 from lerobot_index.converters.writer import (
     contract_features,
@@ -57,6 +66,7 @@ from lerobot_index.intent import get_hand_model
 STAGING_DIR = ".index_convert"
 REPORT_FILE = "meta/index_conversion_report.json"
 EXIT_OK, EXIT_SKIPPED, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXECUTORS = ("local", "slurm")
 
 logger = logging.getLogger(__name__)
 os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 (LeRobot's default codec) prints its config per video
@@ -99,7 +109,28 @@ class ConvertOptions:
     aperture: str = "unsigned"
     """Aperture kind γ is calibrated in: "unsigned" (the paper's d_v) or "signed" (see HandModel)."""
     workers: int = 1
-    """Processes rendering and encoding episodes in parallel (1 = in this process)."""
+    """Shards converting at once: local processes (1 = in this process, one after another); slurm: the
+    job array's limit of running tasks (1 = no limit)."""
+    tasks: int | None = None
+    """Shards the episodes are split into (datatrove tasks; each writes every `tasks`-th episode); None =
+    `workers`. On Slurm, one array task each."""
+    executor: str = "local"
+    """Where the shards run: "local" (this machine) or "slurm" (a job array for the shards and one merge job
+    after them, submitted with sbatch; the command returns once they are queued). datatrove's executors."""
+    logs: Path | None = None
+    """datatrove's task logs, completion records and job scripts; None = inside the staging folder (local,
+    removed once complete) or `<root>.logs` beside the dataset (slurm: kept, jobs write there)."""
+    slurm_partition: str | None = None
+    """Slurm partition of the jobs (required with `--executor slurm`)."""
+    slurm_time: str = "04:00:00"
+    """Time limit of each Slurm task (HH:MM:SS)."""
+    slurm_cpus_per_task: int = 1
+    """CPUs per Slurm task (one episode renders and encodes on one core; more only for memory)."""
+    slurm_mem_per_cpu_gb: int = 4
+    """Memory per CPU of a Slurm task, GB."""
+    slurm_env_command: str | None = None
+    """Shell command that activates the Python environment in the job scripts; None = this one's virtual
+    environment (`source <venv>/bin/activate`)."""
     resume: bool = False
     """Continue an interrupted conversion of the same inputs and options at `root`."""
     episodes: list[int] | None = None
@@ -114,6 +145,10 @@ class ConvertOptions:
     """Hub branch to upload to; None = main."""
     progress: bool = True
     """Show progress bars."""
+
+    @property
+    def shards(self) -> int:
+        return self.tasks or self.workers
 
     def __post_init__(self):
         """Refuse wrong settings before anything is read or written."""
@@ -130,6 +165,22 @@ class ConvertOptions:
         )
         require(self.fps is None or self.fps > 0, f"fps {self.fps} must be positive", "--fps")
         require(self.workers >= 1, f"{self.workers} workers: at least 1", "--workers")
+        require(self.tasks is None or self.tasks >= 1, f"{self.tasks} tasks: at least 1", "--tasks")
+        require(
+            self.executor in EXECUTORS,
+            f"unknown executor {self.executor!r}",
+            "--executor",
+            f"one of {list(EXECUTORS)}",
+        )
+        if self.executor == "slurm":
+            require(bool(self.slurm_partition), "--executor slurm needs a partition", "--slurm-partition")
+            require(
+                shutil.which("sbatch") is not None,
+                "--executor slurm: no `sbatch` on PATH",
+                fix="submit from a Slurm login node, or convert with --executor local",
+            )
+        require(self.slurm_cpus_per_task >= 1, "at least 1 CPU per task", "--slurm-cpus-per-task")
+        require(self.slurm_mem_per_cpu_gb >= 1, "at least 1 GB per CPU", "--slurm-mem-per-cpu-gb")
         require(
             self.hand is None or self.hand in list_hand_models(),
             f"unknown hand {self.hand!r}",
@@ -193,13 +244,14 @@ class Converter:
         self.root = Path(options.root).resolve()
         self.staging = self.root / STAGING_DIR
         self.problems: list[Problem] = []
+        self.failed_logs: list[Path] = []
+        """Logs of the datatrove tasks that did not finish (a local run)."""
 
     # (1) plan: open the inputs, check every file and episode, describe the dataset to write
     def plan(self) -> dict:
         sources = self._open_sources(expand_inputs(self.inputs))
         checked = self._check_sources(sources)
-        if self.opt.workers > 1:
-            close_readers()  # workers build their own; free this process's simulators
+        close_readers()  # the shards build their own; free this process's simulators
         self._refuse_unconvertible(checked)
         return self._describe(checked)
 
@@ -451,7 +503,6 @@ class Converter:
             jobs.append(
                 {
                     "episode": ep,
-                    "source": plan["sources"][ep["file"]],
                     "hand": plan["hand"],
                     "cameras": self.opt.cameras,
                     "camera_fovy": self.opt.camera_fovy,
@@ -468,62 +519,94 @@ class Converter:
         return jobs
 
     def _part_dir(self, index: int) -> Path:
-        return self.staging / "parts" / f"episode_{index:06d}"
+        return part_dir(self.staging, index)
 
-    def _failed_file(self, index: int) -> Path:
-        return self.staging / "parts" / f"episode_{index:06d}.failed.json"
+    def logs_dir(self, plan: dict) -> Path:
+        """datatrove's folder for this plan and shard count: a resume with another `--tasks` (other shares
+        per task) or a new conversion at the same root never reads another run's completion records."""
+        base = self.opt.logs or (
+            self.staging / DATATROVE_DIR
+            if self.opt.executor == "local"
+            else self.root.with_name(f"{self.root.name}.logs")
+        )
+        digest = hashlib.sha256(json.dumps(plan, sort_keys=True).encode()).hexdigest()[:12]
+        return Path(base).resolve() / f"plan_{digest}" / f"{self.opt.shards}_tasks"
+
+    def write_jobs(self, plan: dict) -> list[dict]:
+        """The jobs of every planned episode, kept where the shards read them."""
+        jobs = self._jobs(plan)
+        tmp = self.staging / "jobs.tmp"
+        tmp.write_text(json.dumps(jobs))
+        os.replace(tmp, self.staging / "jobs.json")
+        return jobs
 
     def write_parts(self, plan: dict) -> bool:
-        """Convert every episode without a finished part; False if interrupted (Ctrl-C)."""
-        jobs = [
-            j
-            for j in self._jobs(plan)
-            if part_done(Path(j["part_dir"])) is None
-            and not self._failed_file(j["episode"]["index"]).exists()
-        ]
-        total = sum(e["length"] for e in plan["episodes"])
-        done_frames = total - sum(j["episode"]["length"] for j in jobs)
-        bar = tqdm(
-            total=total, initial=done_frames, unit="frame", desc="converting", disable=not self.opt.progress
-        )
-        try:
-            if self.opt.workers <= 1:
-                for job in jobs:
-                    self._record(job, convert_episode(job, on_frame=lambda: bar.update(1)), bar, False)
-            else:
-                self._run_pool(jobs, bar)
-        except KeyboardInterrupt:
-            bar.close()
-            logger.warning("interrupted: finishing the episodes converted so far")
-            return False
-        bar.close()
-        return True
-
-    def _run_pool(self, jobs: list[dict], bar) -> None:
-        import multiprocessing
-
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(self.opt.workers, mp_context=context, initializer=init_worker) as pool:
-            pending = {pool.submit(convert_episode, job): job for job in jobs}
+        """Convert every episode without a finished part, in `shards` datatrove tasks on this machine;
+        False if interrupted (Ctrl-C) or a task failed (its log is named in the summary)."""
+        jobs = self.write_jobs(plan)
+        with self._progress(plan):
             try:
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished:
-                        self._record(pending.pop(future), future.result(), bar, True)
+                run = run_local(self.logs_dir(plan), self.staging, self.opt.shards, self.opt.workers)
             except KeyboardInterrupt:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+                logger.warning("interrupted: finishing the episodes converted so far")
+                return False
+        self.failed_logs = run.failed_logs
+        return run.complete and not pending_jobs(jobs, self.staging)
 
-    def _record(self, job: dict, result: dict, bar, count_frames: bool) -> None:
-        index = job["episode"]["index"]
-        if result["ok"]:
-            if count_frames:
-                bar.update(result["frames"])
-        else:
-            problem = result["problem"]
-            self._failed_file(index).write_text(json.dumps(problem))
-            bar.write(f"skipped: {Problem(**problem)}")
-            bar.update(job["episode"]["length"] if count_frames else 0)
+    def submit(self, plan: dict, started: float) -> dict:
+        """Queue the shards and the finish step on Slurm; the job ids and log folder."""
+        self.write_jobs(plan)
+        settings = SlurmSettings(
+            self.opt.slurm_partition,
+            self.opt.slurm_time,
+            self.opt.slurm_cpus_per_task,
+            self.opt.slurm_mem_per_cpu_gb,
+            self.opt.slurm_env_command,
+        )
+        return submit_slurm(
+            self.logs_dir(plan),
+            self.staging,
+            self.opt.shards,
+            self.opt.workers,
+            settings,
+            [str(i) for i in self.inputs],
+            self.opt,
+            started,
+        )
+
+    @contextlib.contextmanager
+    def _progress(self, plan: dict):
+        """One bar over all shards: frames of the episodes whose part (or failure) is written."""
+        lengths = {e["index"]: e["length"] for e in plan["episodes"]}
+        stop = threading.Event()
+
+        def written() -> int:
+            return sum(
+                n
+                for i, n in lengths.items()
+                if part_done(self._part_dir(i)) is not None or failed_file(self.staging, i).exists()
+            )
+
+        def poll(bar) -> None:
+            while not stop.wait(0.5):
+                bar.update(written() - bar.n)
+
+        bar = tqdm(
+            total=sum(lengths.values()),
+            initial=written(),
+            unit="frame",
+            desc="converting",
+            disable=not self.opt.progress,
+        )
+        thread = threading.Thread(target=poll, args=(bar,), daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join()
+            bar.update(written() - bar.n)
+            bar.close()
 
     # (3) merge, describe, verify
     def finish(self, plan: dict, complete: bool, started: float) -> ConversionResult:
@@ -532,11 +615,11 @@ class Converter:
 
         converted, failed = [], []
         for ep in plan["episodes"]:
-            failed_file = self._failed_file(ep["index"])
+            failed_path = failed_file(self.staging, ep["index"])
             if part_done(self._part_dir(ep["index"])) is not None:
                 converted.append(ep)
-            elif failed_file.exists():
-                failed.append(Problem(**json.loads(failed_file.read_text())))
+            elif failed_path.exists():
+                failed.append(Problem(**json.loads(failed_path.read_text())))
         problems = [Problem(**p) for p in plan["problems"]] + failed
         calibration = None
         if converted:
@@ -598,6 +681,18 @@ class Converter:
         summary = self._summary_text(converted, seconds, problems, verification, status)
         return ConversionResult(self.root, len(converted), frames, problems, report, code, summary)
 
+    def submitted(self, jobs: dict, plan: dict) -> ConversionResult:
+        """The result of queueing the conversion on Slurm: nothing converted yet, where to look."""
+        frames = sum(e["length"] for e in plan["episodes"])
+        summary = (
+            f"submitted: {len(plan['episodes'])} episodes ({frames} frames) in {self.opt.shards} Slurm tasks "
+            f"(job {jobs['shards']}), merged into {self.root} by job {jobs['merge']} once all succeed; logs "
+            f"in {jobs['logs']}. Rerun this command with --resume afterwards: it shows the result, or "
+            "reruns only what did not finish."
+        )
+        report = {"status": "submitted", "slurm": jobs, "skipped": [p.to_dict() for p in self.problems]}
+        return ConversionResult(self.root, 0, 0, list(self.problems), report, EXIT_OK, summary)
+
     def _summary_text(self, converted, seconds, problems=None, verification=None, status="") -> str:
         problems = self.problems if problems is None else problems
         frames = sum(e["length"] for e in converted)
@@ -608,6 +703,9 @@ class Converter:
         if problems:
             lines.append(f"skipped {len(problems)}:")
             lines += [f"  - {p}" for p in problems]
+        if self.failed_logs:
+            lines.append("tasks that failed (rerun with --resume to convert what they left):")
+            lines += [f"  - {log}" for log in self.failed_logs]
         if verification is not None and not verification["ok"]:
             lines.append("verification FAILED:")
             lines += [f"  - {e}" for e in verification["errors"]]
@@ -674,58 +772,86 @@ def convert(inputs: list[str | Path], options: ConvertOptions) -> ConversionResu
             )
         try:
             plan = converter.load_or_write_plan(converter.plan())
+            if options.executor == "slurm":
+                return converter.submitted(converter.submit(plan, started), plan)
             complete = converter.write_parts(plan)
         finally:
             close_readers()
         result = converter.finish(plan, complete, started)
     logger.info(result.summary)
     if options.push_to_hub and complete:
-        push(result.root, options, result.report)
+        push(result.root, options)
     return result
+
+
+_LOCKED_ROOTS: set[Path] = set()
+"""Roots this process is converting into: POSIX locks do not exclude their own process."""
 
 
 @contextlib.contextmanager
 def root_lock(root: Path):
     """One conversion at a time writes into `root`: an advisory lock on a file beside it. The OS releases it
-    when the process ends however it ends, so a killed or failed run never blocks the next one."""
+    when the process ends however it ends, so a killed or failed run never blocks the next one. A POSIX
+    record lock (`lockf`), not `flock`: child processes (datatrove's manager, workers) do not inherit it, so
+    one that outlives a killed conversion does not hold the root."""
     import fcntl
 
+    root = root.resolve()
     root.parent.mkdir(parents=True, exist_ok=True)
     path = root.parent / f".{root.name}.index_convert.lock"
+
+    def refuse(holder: str):
+        return UserError(
+            f"another conversion is writing to {root}",
+            f"process {holder or '?'}, lock {path}",
+            "wait for it to finish, or convert into another --root",
+        )
+
+    if root in _LOCKED_ROOTS:
+        raise refuse(str(os.getpid()))
     with open(path, "a+") as handle:
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            fcntl.lockf(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except (BlockingIOError, PermissionError):
             handle.seek(0)
-            raise UserError(
-                f"another conversion is writing to {root}",
-                f"process {handle.read().strip() or '?'}, lock {path}",
-                "wait for it to finish, or convert into another --root",
-            ) from None
+            raise refuse(handle.read().strip()) from None
         handle.seek(0)
         handle.truncate()
         handle.write(str(os.getpid()))
         handle.flush()
+        _LOCKED_ROOTS.add(root)
         try:
             yield
         finally:
+            _LOCKED_ROOTS.discard(root)
             path.unlink(missing_ok=True)
-            fcntl.flock(handle, fcntl.LOCK_UN)
+            fcntl.lockf(handle, fcntl.LOCK_UN)
 
 
-def push(root: Path, options: ConvertOptions, report: dict) -> None:
-    """Upload with LeRobot's own `push_to_hub` (dataset card regenerated with our provenance)."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot_index.converters.card import provenance_markdown
+def push(root: Path, options: ConvertOptions) -> None:
+    """Upload the dataset with the Hub's large-folder upload: parallel and resumable (run again, it goes on
+    where it stopped; its progress is kept in `root/.cache/huggingface`). The card is the README.md written
+    with the dataset; the codebase-version tag is set as LeRobot's `push_to_hub` sets it, so LeRobot loads
+    the dataset from the Hub at this version."""
+    from huggingface_hub import HfApi
+    from huggingface_hub.errors import RevisionNotFoundError
+    from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 
-    dataset = LeRobotDataset(options.repo_id, root=root, video_backend="pyav")
-    dataset.push_to_hub(
-        branch=options.branch,
+    api = HfApi()
+    repo = {"repo_id": options.repo_id, "repo_type": "dataset"}
+    api.create_repo(**repo, private=options.private, exist_ok=True)
+    if options.branch:
+        api.create_branch(**repo, branch=options.branch, exist_ok=True)
+    api.upload_large_folder(
+        **repo,
+        folder_path=root,
+        revision=options.branch,
         private=options.private,
-        tags=["lerobot_index", "InDex", "dexterous", "robosuite"],
-        license="apache-2.0",
-        dataset_description=provenance_markdown(report),
+        ignore_patterns=[f"{STAGING_DIR}/**", "images/**"],
     )
+    with contextlib.suppress(RevisionNotFoundError):
+        api.delete_tag(**repo, tag=CODEBASE_VERSION)
+    api.create_tag(**repo, tag=CODEBASE_VERSION, revision=options.branch)
 
 
 def _source_dict(source: SourceFile) -> dict:

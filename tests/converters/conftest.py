@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 import shutil
+import sys
 from pathlib import Path
 
 import h5py
@@ -23,6 +24,39 @@ def foreign_asset_paths(path: Path) -> None:
         for demo in f["data"].values():
             xml = demo.attrs["model_file"]
             demo.attrs["model_file"] = re.sub(r'file="[^"]*/robosuite/', f'file="{FOREIGN_ROBOSUITE}/', xml)
+
+
+def add_unloadable_demo(path: Path, name: str = "demo_3") -> None:
+    """Add a demo that passes the checks (its arrays are fine) but whose model MuJoCo cannot load, so it
+    fails while its part is written. Its hand closes fully throughout, which would move γ's bounds if it
+    were calibrated on."""
+    with h5py.File(path, "a") as f:
+        demo = f["data"].create_group(name)
+        demo.attrs["model_file"] = "<mujoco><worldbody><body name='broken'"
+        demo["states"] = f["data/demo_1/states"][()]
+        actions = f["data/demo_1/actions"][()]
+        actions[:, -12:] = 1.0
+        demo["actions"] = actions
+
+
+def convert_cli(inputs: list, root: Path, *extra: str) -> list[str]:
+    """`lerobot-index convert` of `inputs` into `root` with the tests' image size and aperture."""
+    return [
+        sys.executable,
+        "-m",
+        "lerobot_index.cli",
+        "convert",
+        *map(str, inputs),
+        "--repo-id",
+        "local/lift",
+        "--root",
+        str(root),
+        "--image-size",
+        str(IMAGE_SIZE),
+        "--aperture",
+        "signed",
+        *extra,
+    ]
 
 
 def options(root: Path, **kw) -> ConvertOptions:

@@ -15,7 +15,7 @@ from lerobot_index.converters.convert import EXIT_OK, EXIT_SKIPPED, convert
 
 from lerobot_index.errors import UserError
 from lerobot_index.intent import IntentCalibration
-from tests.converters.conftest import options
+from tests.converters.conftest import add_unloadable_demo, options
 
 
 def _table(root):
@@ -47,13 +47,7 @@ def test_an_episode_skipped_while_writing_does_not_feed_the_calibration(converte
     its part is written. Its hand closes fully throughout, which would move the bounds if it counted."""
     mixed = tmp_path / "mixed.hdf5"
     shutil.copy(lift_demos, mixed)
-    with h5py.File(mixed, "a") as f:
-        demo = f["data"].create_group("demo_3")
-        demo.attrs["model_file"] = "<mujoco><worldbody><body name='broken'"
-        demo["states"] = f["data/demo_1/states"][()]
-        actions = f["data/demo_1/actions"][()]
-        actions[:, -12:] = 1.0
-        demo["actions"] = actions
+    add_unloadable_demo(mixed)
     result = convert([mixed], options(tmp_path / "out"))
     assert result.exit_code == EXIT_SKIPPED
     assert [(p.episode, p.field) for p in result.skipped] == [("demo_3", "model_file")]

@@ -7,15 +7,14 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
-from lerobot_index.converters import convert as convert_module
+from lerobot_index.converters import episode_job
 from lerobot_index.converters.convert import EXIT_INTERRUPTED, EXIT_OK, STAGING_DIR, convert
 
-from tests.converters.conftest import IMAGE_SIZE, options
+from tests.converters.conftest import convert_cli, options
 
 
 def _snapshot(root) -> dict:
@@ -47,34 +46,20 @@ def assert_same_dataset(a, b) -> None:
             )
 
 
-def _cli(demos, root, *extra) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "lerobot_index.cli",
-        "convert",
-        str(demos),
-        "--repo-id",
-        "local/lift",
-        "--root",
-        str(root),
-        "--image-size",
-        str(IMAGE_SIZE),
-        "--aperture",
-        "signed",
-        *extra,
-    ]
-
-
 @pytest.mark.slow
 def test_sigkill_then_resume_equals_an_uninterrupted_conversion(lift_demos, converted, tmp_path):
     root = tmp_path / "killed"
-    proc = subprocess.Popen(_cli(lift_demos, root), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        convert_cli([lift_demos], root),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own process group: the kill takes datatrove's manager with it
+    )
     parts = root / STAGING_DIR / "parts"
     deadline = time.time() + 300
     while not list(parts.glob("*/index_part_done.json")) and time.time() < deadline:
         time.sleep(0.2)
-    os.kill(proc.pid, signal.SIGKILL)
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert len(list(parts.glob("*/index_part_done.json"))) == 1  # killed with the second episode in flight
     assert not (root / "meta" / "info.json").exists()
@@ -89,7 +74,7 @@ def test_ctrl_c_leaves_a_loadable_dataset_and_resume_completes_it(
 ):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    real = convert_module.convert_episode
+    real = episode_job.convert_episode
     calls = []
 
     def interrupt_second(job, on_frame=None):
@@ -98,12 +83,12 @@ def test_ctrl_c_leaves_a_loadable_dataset_and_resume_completes_it(
             raise KeyboardInterrupt
         return real(job, on_frame)
 
-    monkeypatch.setattr(convert_module, "convert_episode", interrupt_second)
+    monkeypatch.setattr(episode_job, "convert_episode", interrupt_second)
     root = tmp_path / "interrupted"
     result = convert([lift_demos], options(root))
     assert result.exit_code == EXIT_INTERRUPTED and result.report["status"] == "interrupted"
     assert LeRobotDataset("local/lift", root=root, video_backend="pyav").meta.total_episodes == 1
-    monkeypatch.setattr(convert_module, "convert_episode", real)
+    monkeypatch.setattr(episode_job, "convert_episode", real)
     resumed = convert([lift_demos], options(root, resume=True))
     assert resumed.exit_code == EXIT_OK and resumed.report["status"] == "complete"
     assert_same_dataset(root, converted.root)
@@ -120,7 +105,7 @@ def test_resume_with_other_options_is_refused(lift_demos, tmp_path, monkeypatch)
     def stop(job, on_frame=None):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(convert_module, "convert_episode", stop)
+    monkeypatch.setattr(episode_job, "convert_episode", stop)
     root = tmp_path / "other"
     assert convert([lift_demos], options(root, cameras={"global": "agentview"})).exit_code == EXIT_INTERRUPTED
     with pytest.raises(ValueError, match="differ"):

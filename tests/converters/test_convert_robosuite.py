@@ -159,16 +159,35 @@ def test_absolute_arm_controller_recording_gets_eef_deltas_from_consecutive_stat
     np.testing.assert_allclose(action[:-1, 3:6], delta, atol=1e-5)
 
 
-def test_push_to_hub_hands_the_dataset_to_lerobots_push_with_our_card(converted, monkeypatch):
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+def test_push_to_hub_uploads_the_folder_resumably_with_our_card_and_lerobots_version_tag(
+    converted, monkeypatch
+):
+    from huggingface_hub import HfApi
+    from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
 
     calls = []
-    monkeypatch.setattr(LeRobotDataset, "push_to_hub", lambda self, **kw: calls.append((self.repo_id, kw)))
-    opts = options(converted.root, push_to_hub=True, private=True, branch="v1")
-    push(converted.root, opts, converted.report)
-    ((repo_id, kwargs),) = calls
-    assert repo_id == "local/lift" and kwargs["private"] is True and kwargs["branch"] == "v1"
-    assert converted.report["inputs"][0]["sha256"] in kwargs["dataset_description"]
+    for name in ("create_repo", "create_branch", "upload_large_folder", "delete_tag", "create_tag"):
+        monkeypatch.setattr(HfApi, name, lambda self, *a, _name=name, **kw: calls.append((_name, kw)))
+    push(converted.root, options(converted.root, push_to_hub=True, private=True, branch="v1"))
+    made = dict(calls)
+    assert [name for name, _ in calls] == [
+        "create_repo",
+        "create_branch",
+        "upload_large_folder",
+        "delete_tag",
+        "create_tag",
+    ]
+    upload = made["upload_large_folder"]
+    assert upload["folder_path"] == converted.root and upload["repo_type"] == "dataset"
+    assert upload["revision"] == "v1" and upload["private"] is True
+    assert made["create_tag"] == {
+        "repo_id": "local/lift",
+        "repo_type": "dataset",
+        "tag": CODEBASE_VERSION,
+        "revision": "v1",
+    }
+    card = (converted.root / "README.md").read_text()  # uploaded with the folder: the Hub's card
+    assert converted.report["inputs"][0]["sha256"] in card
 
 
 def test_existing_dataset_at_root_is_never_overwritten(converted):

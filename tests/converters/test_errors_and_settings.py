@@ -4,6 +4,7 @@ a non-zero exit and nothing left behind that blocks the corrected rerun; `--debu
 from __future__ import annotations
 
 import fcntl
+import os
 import shutil
 
 import pytest
@@ -70,6 +71,39 @@ def test_a_second_conversion_into_a_locked_root_is_refused(capsys, tmp_path, lif
         fcntl.flock(handle, fcntl.LOCK_UN)
     with root_lock(root):
         pass
+
+
+def test_a_child_that_outlives_a_killed_conversion_does_not_hold_its_root(tmp_path):
+    """datatrove's manager process is forked while the lock is held and outlives a SIGKILLed conversion."""
+    import signal
+    import subprocess
+    import sys
+
+    from lerobot_index.converters.convert import root_lock
+
+    root = tmp_path / "ds"
+    script = (
+        "import os, time\n"
+        "from pathlib import Path\n"
+        "from lerobot_index.converters.convert import root_lock\n"
+        f"with root_lock(Path({str(root)!r})):\n"
+        "    child = os.fork()\n"
+        "    if child == 0:\n"
+        "        time.sleep(120)\n"
+        "        os._exit(0)\n"
+        "    print(child, flush=True)\n"
+        "    time.sleep(120)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    child = int(proc.stdout.readline())
+    try:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        os.kill(child, 0)  # still alive, with the lock file open
+        with root_lock(root):
+            pass
+    finally:
+        os.kill(child, signal.SIGKILL)
 
 
 def test_the_same_recording_under_two_names_is_converted_once(tmp_path, lift_demos):
