@@ -9,10 +9,12 @@ import shutil
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
-from lerobot_index.converters.convert import EXIT_SKIPPED, STAGING_DIR, convert
+from lerobot_index.converters import sharded
+from lerobot_index.converters.convert import EXIT_INTERRUPTED, EXIT_SKIPPED, STAGING_DIR, convert
 
 from lerobot_index.errors import UserError
 from lerobot_index.intent.calibration import IntentCalibration
@@ -98,6 +100,37 @@ def test_a_killed_task_reruns_alone_and_the_result_is_identical(inputs, one_proc
     resumed = convert(inputs, options(root, resume=True, tasks=2, **STATE_ONLY))
     assert_same_conversion(resumed, one_process)
     assert resumed.report["converted"] == one_process.report["converted"]
+
+
+def test_a_failed_local_task_is_named_by_its_log_and_resume_converts_only_its_share(
+    inputs, one_process, tmp_path, monkeypatch
+):
+    """Task 1 of 2 fails outside any one episode (as a lost disk or an out-of-memory kill would): the run
+    finishes what task 0 wrote, names task 1's log, and `--resume` converts task 1's episode alone."""
+    real = sharded.convert_jobs
+    converted = []
+
+    def fail_task_1(jobs, staging):
+        indices = [job["episode"]["index"] for job in jobs]
+        if 1 in indices:
+            raise OSError("disk gone")
+        converted.extend(indices)
+        return real(jobs, staging)
+
+    monkeypatch.setattr(sharded, "convert_jobs", fail_task_1)
+    root = tmp_path / "ds"
+    failed = convert(inputs, options(root, tasks=2, **STATE_ONLY))
+    assert failed.exit_code == EXIT_INTERRUPTED and failed.episodes == 1
+    (log,) = [line.strip("- ").strip() for line in failed.summary.splitlines() if line.endswith(".log")]
+    assert log.endswith("task_00001.log") and "disk gone" in Path(log).read_text()
+    monkeypatch.setattr(
+        sharded,
+        "convert_jobs",
+        lambda jobs, staging: converted.extend(j["episode"]["index"] for j in jobs) or real(jobs, staging),
+    )
+    resumed = convert(inputs, options(root, resume=True, tasks=2, **STATE_ONLY))
+    assert converted == [0, 2, 1]  # task 0's episodes once, then task 1's
+    assert_same_conversion(resumed, one_process)
 
 
 def _standin_slurm(tmp_path, monkeypatch):
