@@ -29,6 +29,7 @@ CPU smoke (miniature): .venv/bin/python benchmarks/gpu_check.py --size tiny --de
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import json
 import os
@@ -124,7 +125,11 @@ def sync(device: torch.device) -> None:
 
 
 def peak_mib(device: torch.device) -> float | None:
-    return torch.cuda.max_memory_allocated(device) / 2**20 if device.type == "cuda" else None
+    """Peak memory since the last `reset_peak`: CUDA allocations on a GPU, this process's resident memory
+    (Linux VmHWM: weights, activations and allocator caches together) on a CPU."""
+    if device.type == "cuda":
+        return torch.cuda.max_memory_allocated(device) / 2**20
+    return rss_peak_mib()
 
 
 def reset_peak(device: torch.device) -> None:
@@ -132,6 +137,20 @@ def reset_peak(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.empty_cache()
         torch.cuda.reset_peak_memory_stats(device)
+    else:
+        with contextlib.suppress(OSError):  # "5" resets VmHWM to the current resident size (Linux >= 4.0)
+            Path("/proc/self/clear_refs").write_text("5")
+
+
+def rss_peak_mib() -> float | None:
+    """This process's peak resident memory (VmHWM) in MiB; None where /proc is not Linux's."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return None
 
 
 def is_oom(err: BaseException) -> bool:
@@ -381,7 +400,8 @@ def main(argv=None) -> dict:
         "train_step": {},
         "latency_batch1": {},
         "notes": "synthetic inputs; train = forward+backward+AdamW step (CUDA-synchronised) after warm-up, "
-        "peak = torch.cuda.max_memory_allocated per measurement; latency = predict_action_chunk on a "
+        "peak = torch.cuda.max_memory_allocated (GPU) or the process's peak RSS (CPU, VmHWM) per "
+        "measurement; latency = predict_action_chunk on a "
         "preprocessed on-device batch-1 observation (Stage-2 model), tokenisation not timed",
     }
 

@@ -59,6 +59,7 @@ def test_smoke_run_writes_every_field(smoke):
     for phase in report["train_step"].values():
         assert TIMING | {"peak_memory_mib", "loss_finite", "batch_size"} <= phase["batch_2"].keys()
         assert phase["batch_2"]["loss_finite"] and phase["batch_2"]["median_s"] > 0
+        assert phase["batch_2"]["peak_memory_mib"] > 0  # the CPU's peak RSS
         assert phase["trainable_params"] > 0
     frozen, unfrozen = (report["train_step"][p]["trainable_params"] for p in gpu_check.PHASES[:2])
     assert frozen < unfrozen  # the VLM joins at freeze_backbone_steps
@@ -77,3 +78,16 @@ def test_out_of_memory_is_recorded_and_retried_with_checkpointing(smoke):
         retry = phase.get(f"batch_{OOM_BATCH}_gradient_checkpointing")
         if retry is not None:  # the backbone has a gradient-checkpointing switch
             assert retry.keys() >= TIMING and retry["loss_finite"]
+
+
+def test_the_cpu_peak_is_reset_between_measurements(smoke):
+    """A measurement's CPU peak is its own: memory freed before the reset does not count."""
+    import numpy as np
+
+    _, gpu_check = smoke
+    cpu = torch.device("cpu")
+    block = np.ones(300 * 2**20 // 8)  # 300 MiB, touched
+    with_block = gpu_check.peak_mib(cpu)
+    del block
+    gpu_check.reset_peak(cpu)
+    assert gpu_check.peak_mib(cpu) < with_block - 250
