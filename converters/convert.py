@@ -589,7 +589,8 @@ class Converter:
 
         def poll(bar) -> None:
             while not stop.wait(0.5):
-                bar.update(written() - bar.n)
+                if (new := written() - bar.n) > 0:  # no redraw without progress (logs get one line each)
+                    bar.update(new)
 
         bar = tqdm(
             total=sum(lengths.values()),

@@ -138,9 +138,7 @@ def run_local(logs: Path, staging: Path, tasks: int, workers: int) -> ShardRun:
         start_method="spawn",  # a fresh interpreter per worker: no inherited simulator or GL state
     )
     try:
-        executor.run()
-    except KeyboardInterrupt:
-        raise
+        executor.run()  # Ctrl-C (KeyboardInterrupt) goes through to the caller
     except Exception:  # a task failed; its log says why, and the others' parts are kept
         episode_job.logger.debug("a conversion task failed", exc_info=True)
     unfinished = executor.get_incomplete_ranks()
