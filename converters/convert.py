@@ -42,7 +42,6 @@ from lerobot_index.converters.episode_job import (
 from lerobot_index.converters.problems import EpisodeError, Problem
 from lerobot_index.converters.sharded import (
     DATATROVE_DIR,
-    SlurmSettings,
     failed_file,
     part_dir,
     pending_jobs,
@@ -556,23 +555,8 @@ class Converter:
     def submit(self, plan: dict, started: float) -> dict:
         """Queue the shards and the finish step on Slurm; the job ids and log folder."""
         self.write_jobs(plan)
-        settings = SlurmSettings(
-            self.opt.slurm_partition,
-            self.opt.slurm_time,
-            self.opt.slurm_cpus_per_task,
-            self.opt.slurm_mem_per_cpu_gb,
-            self.opt.slurm_env_command,
-        )
-        return submit_slurm(
-            self.logs_dir(plan),
-            self.staging,
-            self.opt.shards,
-            self.opt.workers,
-            settings,
-            [str(i) for i in self.inputs],
-            self.opt,
-            started,
-        )
+        inputs = [str(i) for i in self.inputs]
+        return submit_slurm(self.logs_dir(plan), self.staging, inputs, self.opt, started)
 
     @contextlib.contextmanager
     def _progress(self, plan: dict):

@@ -147,43 +147,26 @@ def run_local(logs: Path, staging: Path, tasks: int, workers: int) -> ShardRun:
     )
 
 
-@dataclass
-class SlurmSettings:
-    partition: str
-    time: str
-    cpus_per_task: int
-    mem_per_cpu_gb: int
-    env_command: str | None
-
-
-def submit_slurm(
-    logs: Path,
-    staging: Path,
-    tasks: int,
-    workers: int,
-    slurm: SlurmSettings,
-    inputs: list[str],
-    options,
-    started: float,
-) -> dict:
-    """Submit the shards as a job array and the finish step as one job that waits for them (`afterok`);
-    the job ids (-1: nothing left to run) and where their logs go."""
+def submit_slurm(logs: Path, staging: Path, inputs: list[str], options, started: float) -> dict:
+    """Submit the shards as a job array and the finish step as one job that waits for them (`afterok`),
+    with `options`' Slurm settings; the job ids (-1: nothing left to run) and where their logs go."""
     from datatrove.executor.slurm import SlurmPipelineExecutor
 
     _refuse_running_jobs(logs)
+    cpus = options.slurm_cpus_per_task
     common = {
-        "time": slurm.time,
-        "partition": slurm.partition,
-        "mem_per_cpu_gb": slurm.mem_per_cpu_gb,
-        "env_command": slurm.env_command or _activate_this_env(),
+        "time": options.slurm_time,
+        "partition": options.slurm_partition,
+        "mem_per_cpu_gb": options.slurm_mem_per_cpu_gb,
+        "env_command": options.slurm_env_command or _activate_this_env(),
         "slurm_logs_folder": str(logs / "slurm"),
         "requeue": False,  # a failed shard is rerun by `--resume`, not by Slurm behind the user's back
     }
     shards = SlurmPipelineExecutor(
-        [ConvertShard(str(staging), one_thread=slurm.cpus_per_task == 1)],
-        tasks=tasks,
-        workers=workers if workers > 1 else -1,
-        cpus_per_task=slurm.cpus_per_task,
+        [ConvertShard(str(staging), one_thread=cpus == 1)],
+        tasks=options.shards,
+        workers=options.workers if options.workers > 1 else -1,
+        cpus_per_task=cpus,
         job_name="index_convert",
         logging_dir=str(logs / "convert"),
         **common,
@@ -191,7 +174,7 @@ def submit_slurm(
     finish = SlurmPipelineExecutor(
         [FinishConversion(inputs, options, started)],
         tasks=1,
-        cpus_per_task=max(2, slurm.cpus_per_task),
+        cpus_per_task=max(2, cpus),
         job_name="index_convert_merge",
         logging_dir=str(logs / "merge"),
         depends=shards,
