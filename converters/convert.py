@@ -60,7 +60,7 @@ from tqdm import tqdm
 from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS
 from lerobot_index.errors import UserError, require
 from lerobot_index.features import HAND_SLICE
-from lerobot_index.intent import get_hand_model
+from lerobot_index.intent import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, get_hand_model
 
 STAGING_DIR = ".index_convert"
 REPORT_FILE = "meta/index_conversion_report.json"
@@ -107,6 +107,13 @@ class ConvertOptions:
     """Language instruction for every episode; None = the task's instruction (or the env name)."""
     aperture: str = "unsigned"
     """Aperture kind γ is calibrated in: "unsigned" (the paper's d_v) or "signed" (see HandModel)."""
+    gamma_low_percentile: float = DEFAULT_LOW_PERCENTILE
+    """Percentile of each task's commanded apertures taken as d_min (γ = 1), the aperture the hand holds the
+    object at. Raise it for demonstrations that command the hand past where the object stops the fingers
+    while closing and then hold looser (PickPlaceCan's and NutAssemblyRound's experts): the overshoot then
+    reads as γ = 1 and the hold does too."""
+    gamma_high_percentile: float = DEFAULT_HIGH_PERCENTILE
+    """Percentile of each task's commanded apertures taken as d_max (γ = 0), the open hand."""
     workers: int = 1
     """Shards converting at once: local processes (1 = in this process, one after another); slurm: the
     job array's limit of running tasks (1 = no limit)."""
@@ -187,6 +194,12 @@ class ConvertOptions:
             f"one of {list_hand_models()}",
         )
         require(self.aperture in APERTURE_KINDS, f"unknown aperture {self.aperture!r}", "--aperture")
+        require(
+            0.0 <= self.gamma_low_percentile < self.gamma_high_percentile <= 100.0,
+            f"γ percentiles {self.gamma_low_percentile:g} / {self.gamma_high_percentile:g} are not"
+            " 0 <= low < high <= 100",
+            "--gamma-low-percentile / --gamma-high-percentile",
+        )
         require(
             self.environment_state is None or self.environment_state in ENVIRONMENT_STATE_LAYOUTS,
             f"unknown environment-state layout {self.environment_state!r}",
@@ -619,6 +632,8 @@ class Converter:
                 hand=plan["hand"],
                 hand_units="rad",
                 aperture=self.opt.aperture,
+                low_percentile=self.opt.gamma_low_percentile,
+                high_percentile=self.opt.gamma_high_percentile,
                 embodiment=plan["robot_type"],
                 progress=self.opt.progress,
                 provenance={"sources": plan["inputs"]},

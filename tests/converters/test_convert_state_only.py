@@ -38,6 +38,29 @@ def test_a_state_only_conversion_has_the_camera_conversions_state_columns(
         np.testing.assert_array_equal(np.stack(table[key]), np.stack(reference[key]), err_msg=key)
 
 
+def test_gamma_percentile_options_set_the_bounds_at_those_percentiles_of_the_commanded_apertures(
+    lift_demos, tmp_path
+):
+    from lerobot_index.intent import IntentCalibration, get_hand_model
+
+    result = convert(
+        [lift_demos],
+        options(
+            tmp_path / "p20", cameras={}, camera_fovy={}, gamma_low_percentile=20, gamma_high_percentile=90
+        ),
+    )
+    assert result.exit_code == EXIT_OK
+    _, table = _table(result.root)
+    action = np.stack(table["action"]).astype(np.float64)
+    aperture = get_hand_model("fdh6").aperture(action[:, 6:12], "signed")
+    d_min, d_max = np.percentile(aperture, 20), np.percentile(aperture, 90)
+    bounds = IntentCalibration.load(result.root).bounds_for("lift the red cube")
+    np.testing.assert_allclose([bounds.d_min, bounds.d_max], [d_min, d_max], rtol=1e-6)
+    expected = np.clip((d_max - aperture) / (d_max - d_min), 0.0, 1.0)
+    np.testing.assert_allclose(np.stack(table["index.gamma"]).reshape(-1), expected, atol=1e-5)
+    assert (expected == 1.0).mean() > 0.15  # the fifth of frames closest to the grasp all read as γ = 1
+
+
 def test_a_conversion_stopped_in_planning_leaves_nothing_for_the_next_one(lift_demos, tmp_path):
     """A conversion that stops before writing (here: its episode selection matches no demo) must not hand
     its readers, built for its cameras, to the next conversion of the same file in this process."""

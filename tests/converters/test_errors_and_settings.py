@@ -52,6 +52,15 @@ def test_an_unknown_hand_is_refused(capsys, tmp_path, lift_demos):
     assert "unknown hand 'shadow'" in line and "fdh6" in line
 
 
+def test_gamma_percentiles_out_of_order_are_refused_before_anything_is_written(capsys, tmp_path, lift_demos):
+    root = tmp_path / "ds"
+    line = _error(
+        capsys, _convert([lift_demos], root, "--gamma-low-percentile", "60", "--gamma-high-percentile", "40")
+    )
+    assert "γ percentiles 60 / 40" in line and "--gamma-low-percentile" in line
+    assert not root.exists()
+
+
 def test_an_existing_dataset_is_never_overwritten(capsys, tmp_path, converted, lift_demos):
     root = tmp_path / "ds"
     shutil.copytree(converted.root, root)
