@@ -77,8 +77,8 @@ class PickPlaceParams(PinchParams):
     """Fingers pitched down about the base y axis: what makes bin1's near row reachable."""
     travel_gain: float = 2.5
     """Servo gain while carrying and retreating."""
-    carry_speed: float = 0.01
-    """Speed of the carry's set-point (m per control step)."""
+    carry_lookahead: float = 0.05
+    """How far ahead of the hand (m, horizontal) the carry's set-point runs: it sets the carry speed."""
     carry_clearance: float = 0.06
     """Can bottom above the wall tops while carried (m); much higher, the arm stalls (module docstring)."""
     place_xy: tuple[float, float] = (0.485, 0.485)
@@ -99,7 +99,7 @@ class PickPlaceParams(PinchParams):
             raise ValueError(f"the PickPlaceCan expert is tuned for the FDH-6 hand only, not {hand!r}")
         return cls(
             grasp_offset=(rng.uniform(-0.123, -0.117), rng.uniform(-0.003, 0.003), rng.uniform(0.025, 0.032)),
-            squeeze=rng.uniform(0.12, 0.18),
+            squeeze=rng.uniform(0.25, 0.35),
             pre_height=rng.uniform(0.05, 0.07),
             approach_detour=(rng.uniform(-0.015, 0.005), rng.uniform(-0.015, 0.015)),
             max_step=rng.uniform(0.022, 0.035),
@@ -114,7 +114,7 @@ class PickPlaceParams(PinchParams):
             settle_steps=int(rng.integers(6, 12)),
             hand_pitch_deg=rng.uniform(20.0, 30.0),
             travel_gain=rng.uniform(2.0, 3.0),
-            carry_speed=rng.uniform(0.008, 0.012),
+            carry_lookahead=rng.uniform(0.04, 0.06),
             carry_clearance=rng.uniform(0.05, 0.07),
             place_xy=(rng.uniform(0.47, 0.50), rng.uniform(0.47, 0.50)),
             place_yaw_deg=rng.uniform(55.0, 75.0),
@@ -151,10 +151,8 @@ class PickPlaceCanExpert(TopPinchExpert):
     travel_integral_zone = 0.08
     """Servo integral zone (m) in free-space travel: integrating from farther out keeps the carried can from
     sagging below its path, under the wall tops."""
-    lag_distance = 0.04
-    """Servo error (m) above which the hand counts as lagging the carry's set-point."""
-    lag_slowdown = 0.25
-    """Fraction of the carry speed the set-point glides at while the hand lags."""
+    turn_distance = 0.35
+    """Distance from the goal (m, horizontal) at which the wrist starts turning toward the place."""
     turn_path_fraction = 0.8
     """Fraction of the carry path by which the wrist has turned to the place orientation."""
     place_tolerance = 0.015
@@ -193,8 +191,6 @@ class PickPlaceCanExpert(TopPinchExpert):
         if phase == "move":  # the can's actual place in the hand (hand frame), not the nominal one
             pos, r = self.sim.eef_pose_base()
             self.can_in_hand = r.T @ (self.object_base() - pos)
-            self.move_from = pos
-            self.carrot = pos.copy()
         elif phase == "retreat":
             self.retreat_from = self.sim.eef_pose_base()[0]
             along_fingers = self.place_rot @ self.can_in_hand * np.array([1.0, 1.0, 0.0])
@@ -217,26 +213,21 @@ class PickPlaceCanExpert(TopPinchExpert):
             return self.lift_to(g + np.array([pull_in, 0.0, self.carry_z - self.anchor[2]]), self.hold_pose)
         above = np.array([*p.place_xy, self.carry_z])
         if phase == "move":
-            # A set-point gliding along the straight path at the carry speed and waiting for the hand when it
-            # lags (a far target makes OSC lag and sag by centimetres, and the can hits bin1's wall); the
-            # wrist turns on the way, finishing a little before the end of the path.
+            # A set-point a fixed lookahead ahead of the hand, at the carry height, toward the goal: a far
+            # target makes OSC lag and sag by centimetres (the can hits bin1's wall), and a set-point
+            # gliding on its own clock is a state a policy cannot see (it stalls where the demos' set-point
+            # had just set off). The wrist turns with the distance left, finishing a little before the goal.
+            pos = self.sim.eef_pose_base()[0]
             goal = self.grip_for(above, self.place_rot)
-            left = goal - self.carrot
-            lagging = self._dist is None or self._dist > self.lag_distance
-            speed = p.carry_speed * (self.lag_slowdown if lagging else 1.0)
-            self.carrot = self.carrot + left * min(1.0, speed / (np.linalg.norm(left) + 1e-9))
-            total = np.linalg.norm(goal - self.move_from) + 1e-6
-            frac = np.clip(
-                (1.0 - np.linalg.norm(goal - self.carrot) / total) / self.turn_path_fraction, 0.0, 1.0
-            )
+            left = goal[:2] - pos[:2]
+            distance = float(np.linalg.norm(left))
+            step = left * min(1.0, p.carry_lookahead / (distance + 1e-9))
+            target = np.array([*(pos[:2] + step), goal[2]])
+            frac = np.clip((1.0 - distance / self.turn_distance) / self.turn_path_fraction, 0.0, 1.0)
             self.target_rot = self.turn(frac).as_matrix()
-            if (
-                np.allclose(self.carrot, goal)
-                and self._dist is not None
-                and self._dist < self.place_tolerance
-            ):
+            if distance < p.carry_lookahead and self._dist is not None and self._dist < self.place_tolerance:
                 self.goto("lower")
-            return self.carrot, self.hold_pose
+            return target, self.hold_pose
         self.target_rot = self.place_rot
         release_at = np.array([*p.place_xy, self.rest_z + p.drop_height])
         down = self.grip_for(release_at, self.place_rot)
