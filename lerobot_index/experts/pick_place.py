@@ -26,11 +26,15 @@ behind them: `benchmarks/experts_history.md`.
   slide out; ~3 cm above the centre, 12 cm behind, the pinch closes across the can's upper half, the can
   tilting 20-40 degrees in the hand, and the lower the pinch, the nearer the can's middle it closes and the
   less the can tips out of the hand in the carry. Driving the fingers on toward the grasp pose keeps them
-  curling and rolls the can out; the hand holds them where the can stopped them plus a squeeze. The descent
+  curling and rolls the can out; the hand holds them where the can stopped them plus a 0.25-0.35 rad squeeze
+  (half as much holds as well, but its command's aperture is halfway back to open, so γ would read the carry
+  as half-closed, like the closing and the release). The descent
   rarely reaches its grasp point within 1 cm (fingertips on the can), so it closes at its 30-step cap.
 - Carry: OSC realises only part of each delta, so a far-off carry target trails and sags, and the tilted can
-  catches the walls between the bins: hence a set-point gliding at 8-12 mm/step (slowed while the hand
-  lags), a stiffer servo integrating from 8 cm out, and the can pulled in to x <= 0.45 before the carry.
+  catches the walls between the bins: hence a set-point 4-6 cm ahead of the hand at the carry height, a
+  stiffer servo integrating from 8 cm out, and the can pulled in to x <= 0.45 before the carry. The
+  set-point is a function of what a policy observes (hand, can), not of time: a set-point gliding on its own
+  clock from the hand starts each carry with near-zero commands that a policy cannot tell from a stop.
   With the can's bottom 9-12 cm above the walls the arm stalls at the start of carries from bin1's far half;
   it is carried 5-7 cm above them.
 - Release: the opened fingers may not uncurl past the can, which stays hooked in them and would rise with a
