@@ -4,8 +4,8 @@ enters the prefix through SmolVLA's `state_proj` token, the instruction through 
 (`SmolVLABackbone.language_steps`).
 
 The VLM's architecture and processor come from `vlm_model_name` (a Hub id or a local directory, see
-`miniature.save_smolvlm` for an offline one); its weights from `pretrained_backbone_path`
-(`lerobot/smolvla_base`).
+`miniature.save_smolvlm` for an offline miniature, `standins.save_smolvlm` for an offline one at
+SmolVLM2-500M's real dimensions); its weights from `pretrained_backbone_path` (`lerobot/smolvla_base`).
 """
 
 from __future__ import annotations
