@@ -408,9 +408,10 @@ def train_steps(policy, optimizer, batch: dict, args, device: torch.device) -> d
         sync(device)
         start = time.perf_counter()
         loss, _ = policy.forward(batch)
-        optimizer.zero_grad(set_to_none=True)
+        policy.zero_grad(set_to_none=True)
         loss.backward()
-        optimizer.step()
+        if optimizer is not None:  # None: forward + backward only (`cpu_training_fit`)
+            optimizer.step()
         sync(device)
         if i >= args.warmup:
             times.append(time.perf_counter() - start)
@@ -432,25 +433,28 @@ def attempt(policy, optimizer, batch: dict, args, device: torch.device) -> dict:
             raise
         message = str(err).splitlines()[0][:300]
     # Outside the except block: the traceback (and the activations its frames hold) is gone.
-    optimizer.zero_grad(set_to_none=True)
     policy.zero_grad(set_to_none=True)
     reset_peak(device)
     return {"error": "out of memory", "message": message}
 
 
-def memory_shortfall(policy, device: torch.device) -> str | None:
-    """On a CPU, why a training phase cannot fit the memory left (None: it may): the trained parameters'
-    gradients and AdamW's two moment buffers (each in the parameter's dtype) beside what is resident."""
+def cpu_training_fit(policy, device: torch.device) -> tuple[str, str | None]:
+    """How a training phase fits a CPU's memory left, and why not fully: ("adamw", None) the real step;
+    ("backward_only", why) the trained parameters' gradients fit but AdamW's two moment buffers (each in the
+    parameter's dtype) do not, so the steps stop after the backward pass; ("none", why) not even the
+    gradients fit. A CPU out of memory is a killed process, not an exception, so this is decided first."""
     available = mem_available_mib()
     if device.type != "cpu" or available is None:
-        return None
-    need = 3 * sum(p.numel() * p.element_size() for p in policy.trained_parameters()) / 2**20
-    if need < 0.9 * available:
-        return None
-    return (
-        f"gradients + AdamW states of the trained parameters need ~{need / 1024:.1f} GiB beyond the weights; "
-        f"{available / 1024:.1f} GiB of memory is available"
+        return "adamw", None
+    grads = sum(p.numel() * p.element_size() for p in policy.trained_parameters()) / 2**20
+    if 3 * grads < 0.9 * available:
+        return "adamw", None
+    why = (
+        f"gradients + AdamW states of the trained parameters need ~{3 * grads / 1024:.1f} GiB beyond the "
+        f"weights; {available / 1024:.1f} GiB of memory is available"
     )
+    # the gradients and the activations of a small batch (half as much again, at batch 1 for π0.5)
+    return ("backward_only", why) if 1.5 * grads < 0.9 * available else ("none", why)
 
 
 def mem_available_mib() -> float | None:
@@ -468,11 +472,14 @@ def measure_training(policy, inputs: Inputs, args, device, report, save, deadlin
             policy.get_optim_params(), lr=policy.config.lr, weight_decay=policy.config.weight_decay
         )
         results["trainable_params"] = sum(p.numel() for p in policy.trained_parameters())
-        short = memory_shortfall(policy, device)
-        if short:  # refused before the step: a CPU out of memory is a killed process, not an exception
-            results["skipped"] = short
+        fit, why = cpu_training_fit(policy, device)
+        if fit == "none":
+            results["skipped"] = why
             save()
             continue
+        if fit == "backward_only":  # the activations with checkpointing off and on are still measured
+            optimizer = None
+            results["optimizer"] = f"none, forward + backward only: {why}"
         compared = phase in CHECKPOINTING_COMPARED
         for bs in batch_sizes:
             batch = None

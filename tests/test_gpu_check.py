@@ -253,16 +253,27 @@ def test_the_wheels_gpu_check_sh_carries_are_locked_and_git_ignored():
     assert "/.whl/" in (root / ".gitignore").read_text().splitlines()
 
 
-def test_a_cpu_phase_whose_optimizer_cannot_fit_is_refused_before_its_first_step(tmp_path):
+def test_a_cpu_phase_that_cannot_fit_is_refused_or_run_without_adamw_before_its_first_step(tmp_path):
     gpu_check = load_gpu_check()
-    ran = []
-    gpu_check.train_steps = lambda *args: ran.append(1) or {}
-    gpu_check.mem_available_mib = lambda: 0.001  # below any gradients + AdamW states
+    steps = []
+    real = gpu_check.train_steps
+    gpu_check.train_steps = lambda policy, optimizer, *a: (
+        steps.append(optimizer) or real(policy, optimizer, *a)
+    )
     out = tmp_path / "gpu_check.json"
     argv = ["--size", "tiny", "--device", "cpu", "--batch-sizes", "2", "--latency-repeats", "2"]
-    gpu_check.main([*argv, "--warmup", "0", "--out", str(out)])
+    argv += ["--warmup", "0", "--train-steps", "2", "--phases", "stage1_vlm_frozen", "--out", str(out)]
+
+    gpu_check.mem_available_mib = lambda: 1e-6  # not even the gradients fit
+    gpu_check.main(argv)
+    phase = json.loads(out.read_text())["train_step"]["stage1_vlm_frozen"]
+    assert not steps and "AdamW states" in phase["skipped"] and "batch_2" not in phase
+
+    grads_mib = phase["trainable_params"] * 4 / 2**20  # the miniature trains float32 parameters
+    gpu_check.mem_available_mib = lambda: 2.5 * grads_mib / 0.9  # gradients fit, AdamW's two moments do not
+    gpu_check.main(argv)
     report = json.loads(out.read_text())
-    assert not ran
-    for phase in report["train_step"].values():
-        assert "AdamW states" in phase["skipped"] and "batch_2" not in phase
+    phase = report["train_step"]["stage1_vlm_frozen"]
+    assert steps == [None] and phase["optimizer"].startswith("none, forward + backward only")
+    assert phase["batch_2"]["loss_finite"] and phase["batch_2"].keys() >= TIMING
     assert report["latency_batch1"]["ddim10"]["chunk_finite"]  # inference needs no optimizer: it still runs
