@@ -468,17 +468,18 @@ def measure_training(policy, inputs: Inputs, args, device, report, save, deadlin
         set_phase(policy, phase)
         policy.train()
         results = report["train_step"].setdefault(phase, {})
-        optimizer = torch.optim.AdamW(
-            policy.get_optim_params(), lr=policy.config.lr, weight_decay=policy.config.weight_decay
-        )
         results["trainable_params"] = sum(p.numel() for p in policy.trained_parameters())
         fit, why = cpu_training_fit(policy, device)
         if fit == "none":
             results["skipped"] = why
             save()
             continue
-        if fit == "backward_only":  # the activations with checkpointing off and on are still measured
-            optimizer = None
+        optimizer = None  # backward_only: the activations with checkpointing off and on are still measured
+        if fit == "adamw":
+            optimizer = torch.optim.AdamW(
+                policy.get_optim_params(), lr=policy.config.lr, weight_decay=policy.config.weight_decay
+            )
+        else:
             results["optimizer"] = f"none, forward + backward only: {why}"
         compared = phase in CHECKPOINTING_COMPARED
         for bs in batch_sizes:

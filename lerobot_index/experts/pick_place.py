@@ -26,9 +26,9 @@ behind them: `benchmarks/experts_history.md`.
   slide out; ~3 cm above the centre, 12 cm behind, the pinch closes across the can's upper half, the can
   tilting 20-40 degrees in the hand, and the lower the pinch, the nearer the can's middle it closes and the
   less the can tips out of the hand in the carry. Driving the fingers on toward the grasp pose keeps them
-  curling and rolls the can out; the hand holds them where the can stopped them plus a 0.25-0.35 rad squeeze
-  (half as much holds as well, but its command's aperture is halfway back to open, so γ would read the carry
-  as half-closed, like the closing and the release). The descent
+  curling and rolls the can out; the hand holds them where the can stopped them plus a 0.25-0.35 rad squeeze,
+  firm enough that the hold's commanded aperture, and γ with it, reads closed rather than half-open (as the
+  closing and the release do). The descent
   rarely reaches its grasp point within 1 cm (fingertips on the can), so it closes at its 30-step cap.
 - Carry: OSC realises only part of each delta, so a far-off carry target trails and sags, and the tilted can
   catches the walls between the bins: hence a set-point 4-6 cm ahead of the hand at the carry height, a
@@ -158,7 +158,8 @@ class PickPlaceCanExpert(TopPinchExpert):
     turn_distance = 0.35
     """Distance from the goal (m, horizontal) at which the wrist starts turning toward the place."""
     turn_path_fraction = 0.8
-    """Fraction of the carry path by which the wrist has turned to the place orientation."""
+    """Fraction of `turn_distance`, counted from where the turn starts, by which the wrist has turned to the
+    place orientation."""
     place_tolerance = 0.015
     """Servo position error (m) at which the carry and the lowering count as arrived."""
     release_hold_steps = 8
@@ -218,9 +219,9 @@ class PickPlaceCanExpert(TopPinchExpert):
         above = np.array([*p.place_xy, self.carry_z])
         if phase == "move":
             # A set-point a fixed lookahead ahead of the hand, at the carry height, toward the goal: a far
-            # target makes OSC lag and sag by centimetres (the can hits bin1's wall), and a set-point
-            # gliding on its own clock is a state a policy cannot see (it stalls where the demos' set-point
-            # had just set off). The wrist turns with the distance left, finishing a little before the goal.
+            # target makes OSC lag and sag by centimetres (the can hits bin1's wall), and the command stays a
+            # function of what a policy observes. The wrist turns with the distance left, finishing a little
+            # before the goal.
             pos = self.sim.eef_pose_base()[0]
             goal = self.grip_for(above, self.place_rot)
             left = goal[:2] - pos[:2]

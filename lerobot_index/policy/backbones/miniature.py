@@ -58,13 +58,12 @@ def word_level_tokenizer(
     *,
     vocab: dict[str, int] | None = None,
     basic: dict[str, str] = BASIC_SPECIAL,
-    additional: tuple[str, ...] = (),
     **kwargs,
 ):
     """A `PreTrainedTokenizerFast`, word level over `vocab` (default: `vocabulary()` with `extra_special`'s
     tokens; lower-cased, split on whitespace and punctuation). `extra_special` names special tokens
-    (`fake_image_token` -> `<fake_token_around_image>`, ...), `basic` the pad / unk / bos / eos tokens,
-    `additional` further special tokens; all must be in `vocab`. `kwargs` go to the tokenizer."""
+    (`fake_image_token` -> `<fake_token_around_image>`, ...), `basic` the pad / unk / bos / eos tokens; all
+    must be in `vocab`. `kwargs` go to the tokenizer."""
     from tokenizers import Tokenizer, normalizers, pre_tokenizers
     from tokenizers.models import WordLevel
     from transformers import PreTrainedTokenizerFast
@@ -80,7 +79,7 @@ def word_level_tokenizer(
     return PreTrainedTokenizerFast(
         tokenizer_object=backend,
         **basic,
-        additional_special_tokens=[*special, *additional] or None,
+        additional_special_tokens=special or None,
         **kwargs,
     )
 
