@@ -252,3 +252,12 @@ def test_the_state_track_converts_without_cameras_and_needs_the_object_pose(tmp_
     options = Comparison(cfg, tmp_path).convert_options()
     assert options.cameras == {} and options.environment_state == "object"
     assert Comparison(CompareConfig.load(TINY), tmp_path).convert_options().cameras
+
+
+def test_the_gamma_percentiles_reach_the_conversion_and_out_of_order_ones_are_refused(tmp_path):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    cfg = CompareConfig.from_dict({**data, "gamma_low_percentile": 15.0, "gamma_high_percentile": 97.0})
+    options = Comparison(cfg, tmp_path).convert_options()
+    assert (options.gamma_low_percentile, options.gamma_high_percentile) == (15.0, 97.0)
+    with pytest.raises(ValueError, match="gamma_low_percentile"):
+        CompareConfig.from_dict({**data, "gamma_low_percentile": 60.0, "gamma_high_percentile": 40.0})

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_index.envs.tasks import EVAL_SEED, check_environment_state
+from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
 from lerobot_index.policies_configs import preset_path
 
 REPO_ID = "local/index_compare"
@@ -69,6 +70,11 @@ class CompareConfig:
     the 16 task-agnostic values (object pose, reach, goal; the same on every task, so one dataset holds
     several tasks), "object" = robosuite's `object-state` (single-task configurations only: its size differs
     per task). None: cameras and proprioception only, as the paper."""
+    gamma_low_percentile: float = DEFAULT_LOW_PERCENTILE
+    """Percentile of each task's commanded apertures taken as d_min (γ = 1); see `lerobot-index convert
+    --gamma-low-percentile` (a hold looser than the closing's command needs a higher one)."""
+    gamma_high_percentile: float = DEFAULT_HIGH_PERCENTILE
+    """Percentile of each task's commanded apertures taken as d_max (γ = 0)."""
     device: str = "cpu"
     """Training and eval device: the GPU scale knob (`cuda`), with the steps, batch and workers."""
     seed: int = 0
@@ -141,6 +147,11 @@ class CompareConfig:
             raise ValueError(f"sweep_tasks {unknown} are not among the configuration's tasks")
         if len({t.task for t in self.tasks}) != len(self.tasks):
             raise ValueError("each task may appear once in `tasks`")
+        if not 0.0 <= self.gamma_low_percentile < self.gamma_high_percentile <= 100.0:
+            raise ValueError(
+                f"gamma_low_percentile={self.gamma_low_percentile:g} and gamma_high_percentile="
+                f"{self.gamma_high_percentile:g}: give 0 <= low < high <= 100"
+            )
         if self.environment_state is not None:
             check_environment_state(self.environment_state)
         if not self.use_cameras and self.environment_state is None:

@@ -243,6 +243,8 @@ class Comparison:
             image_size=c.image_size,
             use_videos=c.use_videos,
             aperture=c.aperture,
+            gamma_low_percentile=c.gamma_low_percentile,
+            gamma_high_percentile=c.gamma_high_percentile,
             environment_state=c.environment_state,
             **({} if c.use_cameras else {"cameras": {}, "camera_fovy": {}}),
             workers=c.convert_workers,
