@@ -7,6 +7,7 @@ import time
 import pytest
 
 from lerobot_index.analysis.compare import CompareConfig, Comparison, resolve_config_path
+from lerobot_index.analysis.compare.config import preset_type
 from lerobot_index.analysis.funnel_report import load_episodes
 from lerobot_index.cli import main
 
@@ -261,3 +262,19 @@ def test_the_gamma_percentiles_reach_the_conversion_and_out_of_order_ones_are_re
     assert (options.gamma_low_percentile, options.gamma_high_percentile) == (15.0, 97.0)
     with pytest.raises(ValueError, match="gamma_low_percentile"):
         CompareConfig.from_dict({**data, "gamma_low_percentile": 60.0, "gamma_high_percentile": 40.0})
+
+
+def test_index_cosine_per_stage_decays_each_index_stage_over_its_own_updates(tmp_path):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    cfg = CompareConfig.from_dict({**data, "index_cosine_per_stage": True})
+    comparison = Comparison(cfg, tmp_path)
+    checked = set()
+    for name, run in cfg.runs.items():
+        for stage, preset in ((1, run.stage1), (2, run.stage2)):
+            if preset is None:
+                continue
+            decay = [f for f in comparison.train_flags(name, stage) if "scheduler_decay_steps" in f]
+            expected = [f"--policy.scheduler_decay_steps={cfg.stage_steps(run, stage)}"]
+            assert decay == (expected if preset_type(preset) == "index" else []), (name, stage)
+            checked.add(preset_type(preset))
+    assert {"index", "act"} <= checked  # both kinds of stage were looked at

@@ -83,6 +83,10 @@ class CompareConfig:
     steps_stage2: int = 1000
     steps_single: int | None = None
     """Updates of one-stage runs; None = steps_stage1 + steps_stage2 (as many as a two-stage run)."""
+    index_cosine_per_stage: bool = False
+    """InDex runs decay their learning rates along a cosine to the end of each stage they train
+    (`scheduler_decay_steps` = that stage's updates; IndexConfig's default is a constant rate). Diffusion
+    Policy's preset has its own cosine over the run; ACT trains at a constant rate, as in LeRobot."""
     batch_size: int = 32
     num_workers: int = 0
     """lerobot-train data-loader workers (0: read in the training process, fastest on a 2-core CPU)."""

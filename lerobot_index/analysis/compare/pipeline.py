@@ -276,7 +276,11 @@ class Comparison:
         run = c.runs[name]
         preset = run.stage1 if stage == 1 else run.stage2
         steps = c.stage_steps(run, stage)
-        overrides = {**c.policy_overrides.get(preset_type(preset), {}), **run.overrides}
+        policy_type = preset_type(preset)
+        schedule = (
+            {"scheduler_decay_steps": steps} if c.index_cosine_per_stage and policy_type == "index" else {}
+        )
+        overrides = {**schedule, **c.policy_overrides.get(policy_type, {}), **run.overrides}
         if stage == 2:
             overrides["stage1_checkpoint"] = str(self.stage1_checkpoint(name))
         return [
