@@ -178,7 +178,7 @@ def test_a_fresh_machine_with_the_results_store_trains_and_collects_nothing(from
     assert not list(from_store.rglob("train")) and not list(from_store.rglob("*.hdf5"))
 
 
-@pytest.mark.parametrize("name", [TINY, "compare_default"])
+@pytest.mark.parametrize("name", [TINY, "compare_default", "compare_state"])
 def test_shipped_config_plans_every_step_with_existing_presets(tmp_path, name):
     cfg = CompareConfig.load(name)  # validates presets and stage1_from order
     comparison = Comparison(cfg, tmp_path)
@@ -203,6 +203,22 @@ def test_default_config_compares_every_paper_variant_on_two_tasks_with_50_episod
     assert len(cfg.tasks) >= 2 and "Lift" in cfg.task_names
     assert cfg.eval_episodes >= 50
     assert cfg.sweep_run is not None and cfg.runs[cfg.sweep_run].stage1 == "index_full_stage1"
+
+
+def test_state_config_compares_every_variant_on_four_tasks_with_seeds_where_the_paper_claims_sit():
+    cfg = CompareConfig.load("compare_state")
+    presets = {p for run in cfg.runs.values() for p in (run.stage1, run.stage2) if p}
+    assert presets == PAPER_VARIANTS
+    assert set(cfg.task_names) == {"Lift", "Stack", "PickPlaceCan", "NutAssemblyRound"}
+    assert all(t.demos >= 100 for t in cfg.tasks) and cfg.eval_episodes >= 50
+    assert not cfg.use_cameras and cfg.environment_state == "task"
+    seeds: dict[str, set[int]] = {}
+    for name in cfg.runs:
+        seeds.setdefault(cfg.runs[name].label, set()).add(cfg.run_seed(name))
+    three = {"InDex (tiny)", "Native", "Coupled", "ACT", "Diffusion Policy"}
+    assert {label for label, s in seeds.items() if len(s) == 3} == three
+    assert all(len(s) == 1 for label, s in seeds.items() if label not in three)
+    assert cfg.sweep_run == "index_full" and cfg.sweep_tasks is None  # the sweep on all four tasks
 
 
 def test_one_stage_runs_get_as_many_updates_as_two_stage_runs():
