@@ -28,8 +28,14 @@ behind them: `benchmarks/experts_history.md`.
   less the can tips out of the hand in the carry. Driving the fingers on toward the grasp pose keeps them
   curling and rolls the can out; the hand holds them where the can stopped them plus a 0.25-0.35 rad squeeze,
   firm enough that the hold's commanded aperture, and γ with it, reads closed rather than half-open (as the
-  closing and the release do). The descent
-  rarely reaches its grasp point within 1 cm (fingertips on the can), so it closes at its 30-step cap.
+  closing and the release do). The descent stalls 1-3 cm above its grasp point (fingertips on the can);
+  the hand closes once it is within 3 cm.
+- Waits end on what a policy observes (hand and can poses, the hand's last three joint vectors) rather than
+  on a clock: a policy cannot tell one step of a stalled descent that waits for its step cap from the next,
+  and imitating it, waits a random time (in rollouts often 100 steps and more). So the descent and the
+  lowering end on a distance, and the settle before the lift (two still control steps) and the hold after
+  the release (two steps) are short enough for the hand's joint history to show. The step caps stay as a
+  fallback; the closing's 0-5 step delay is the one other clock.
 - Carry: OSC realises only part of each delta, so a far-off carry target trails and sags, and the tilted can
   catches the walls between the bins: hence a set-point 4-6 cm ahead of the hand at the carry height, a
   stiffer servo integrating from 8 cm out, and the can pulled in to x <= 0.45 before the carry. The
@@ -115,7 +121,7 @@ class PickPlaceParams(PinchParams):
             close_delay=int(rng.integers(0, 6)),
             close_steps=int(rng.integers(12, 30)),
             profile=str(rng.choice(sorted(PROFILES))),
-            settle_steps=int(rng.integers(6, 12)),
+            settle_steps=2,
             hand_pitch_deg=rng.uniform(20.0, 30.0),
             travel_gain=rng.uniform(2.0, 3.0),
             carry_lookahead=rng.uniform(0.04, 0.06),
@@ -160,9 +166,17 @@ class PickPlaceCanExpert(TopPinchExpert):
     turn_path_fraction = 0.8
     """Fraction of `turn_distance`, counted from where the turn starts, by which the wrist has turned to the
     place orientation."""
+    grasp_tolerance = 0.03
+    """Servo position error (m) at which the descent counts as at the grasp point and the hand closes. The
+    fingertips meet the can 1-3 cm above the grasp point and the descent stalls there: a tighter tolerance
+    would close on the phase's step cap, a clock a policy cannot observe."""
     place_tolerance = 0.015
-    """Servo position error (m) at which the carry and the lowering count as arrived."""
-    release_hold_steps = 8
+    """Servo position error (m) at which the carry counts as arrived."""
+    lower_tolerance = 0.03
+    """Servo position error (m) at which the lowering counts as arrived and the hand opens: the arm stalls
+    short of the release point in bin2's compartment, and the phase's step cap is a clock a policy cannot
+    observe."""
+    release_hold_steps = 2
     """Control steps the hand stays put after the fingers have opened, before the retreat."""
     retreat_settle_steps = 10
     """Control steps after the strip-off, at the retreat's height, before the episode may end."""
@@ -239,7 +253,7 @@ class PickPlaceCanExpert(TopPinchExpert):
         if phase == "lower":
             if (
                 self._dist is not None
-                and self._dist < self.place_tolerance
+                and self._dist < self.lower_tolerance
                 and self.t_phase > self.min_phase_steps
             ):
                 self.goto("release")

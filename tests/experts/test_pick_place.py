@@ -7,7 +7,7 @@ from lerobot_index.experts.pick_place import PickPlaceCanExpert, PickPlaceParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 2
-"""A seed whose scripted episode succeeds (measured with the current expert: seeds 0-11 but 4 and 5)."""
+"""A seed whose scripted episode succeeds (measured with the current expert: seeds 0-11 but 1, 4, 5 and 7)."""
 HOOKED_SEEDS = (1, 14)
 """Seeds whose can stays hooked in the opened fingers when the hand rises straight up (measured on seeds 0-49:
 1, 6, 8, 14, 17, 18, 19, 38, 46; backing off first, all but 19 and 38 succeed)."""
@@ -56,3 +56,20 @@ def test_backing_off_before_rising_frees_a_can_left_hooked_in_the_fingers(can_en
             assert run_expert_episode(can_env, seed).success
             return
     pytest.fail(f"no seed of {HOOKED_SEEDS} left the can hooked in the fingers: pick other seeds")
+
+
+def test_the_descent_and_the_lowering_end_on_a_distance_not_on_their_step_caps(can_env, monkeypatch):
+    """A phase that ends on its step cap is a clock the policy cannot observe: imitating it, a policy waits a
+    random time in a state that does not change (a stalled descent, a stalled lowering)."""
+    ended: dict[str, int] = {}
+    goto = PickPlaceCanExpert.goto
+
+    def record(expert, phase):
+        ended.setdefault(expert.phase, expert.t_phase)
+        goto(expert, phase)
+
+    monkeypatch.setattr(PickPlaceCanExpert, "goto", record)
+    assert run_expert_episode(can_env, SUCCEEDING_SEED).success
+    caps = PickPlaceCanExpert.phase_caps
+    assert ended["descend"] <= caps["descend"] and ended["lower"] <= caps["lower"], ended
+    assert ended["settle"] < 15, ended  # two still steps once the fingers stop, not a counted wait
