@@ -443,7 +443,8 @@ def _add_compare(sub) -> None:
         "compare",
         help="train and evaluate InDex, its ablations, ACT and Diffusion Policy on one dataset (resumable)",
         description="CONFIG: a JSON file, or the name of one in policies_configs/ (compare_default, "
-        "compare_tiny). Finished steps are skipped on a rerun; see README 'Comparing InDex ...'.",
+        "compare_state, compare_tiny). Finished steps are skipped on a rerun; see README "
+        "'Comparing InDex ...'.",
     )
     cmp.add_argument("config", help="e.g. compare_default or path/to/config.json")
     cmp.add_argument("--output-dir", default=None, help="default: outputs/compare/<config name>")
