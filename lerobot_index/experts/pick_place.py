@@ -32,7 +32,7 @@ behind them: `benchmarks/experts_history.md`.
   the hand closes once it is within 3 cm.
 - Waits end on what a policy observes (hand and can poses, the hand's last three joint vectors) rather than
   on a clock: a policy cannot tell one step of a stalled descent that waits for its step cap from the next,
-  and imitating it, waits a random time (in rollouts often 100 steps and more). So the descent and the
+  and one imitating it waits a random time, pressing on the can. So the descent and the
   lowering end on a distance, and the settle before the lift (two still control steps) and the hold after
   the release (two steps) are short enough for the hand's joint history to show. The step caps stay as a
   fallback; the closing's 0-5 step delay is the one other clock.
