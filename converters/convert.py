@@ -61,6 +61,7 @@ from lerobot_index.envs.gym_env import DEFAULT_CAMERA_FOVY, DEFAULT_CAMERAS
 from lerobot_index.errors import UserError, require
 from lerobot_index.features import HAND_SLICE
 from lerobot_index.intent import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, get_hand_model
+from lerobot_index.intent.bounds import check_percentiles
 
 STAGING_DIR = ".index_convert"
 REPORT_FILE = "meta/index_conversion_report.json"
@@ -194,10 +195,9 @@ class ConvertOptions:
             f"one of {list_hand_models()}",
         )
         require(self.aperture in APERTURE_KINDS, f"unknown aperture {self.aperture!r}", "--aperture")
-        require(
-            0.0 <= self.gamma_low_percentile < self.gamma_high_percentile <= 100.0,
-            f"γ percentiles {self.gamma_low_percentile:g} / {self.gamma_high_percentile:g} are not"
-            " 0 <= low < high <= 100",
+        check_percentiles(
+            self.gamma_low_percentile,
+            self.gamma_high_percentile,
             "--gamma-low-percentile / --gamma-high-percentile",
         )
         require(

@@ -16,12 +16,22 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from lerobot_index.errors import require
 from lerobot_index.intent.tensors import ArrayLike, from_torch, to_torch
 
 DEFAULT_LOW_PERCENTILE = 2.0
 """Percentile of a task's apertures taken as d_min (the grasp pose): robust to a few over-closed frames."""
 DEFAULT_HIGH_PERCENTILE = 98.0
 """Percentile of a task's apertures taken as d_max (the open pre-shape): robust to reset transients."""
+
+
+def check_percentiles(low: float, high: float, where: str) -> None:
+    """Refuse percentile bounds out of order or outside [0, 100] (`UserError` naming `where`)."""
+    require(
+        0.0 <= low < high <= 100.0,
+        f"γ percentiles {low:g} / {high:g} are not 0 <= low < high <= 100",
+        where,
+    )
 
 
 def gamma_formula(d, d_min, d_max):

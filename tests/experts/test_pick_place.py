@@ -7,7 +7,7 @@ from lerobot_index.experts.pick_place import PickPlaceCanExpert, PickPlaceParams
 from tests.experts.demo_replay import collect_and_replay
 
 SUCCEEDING_SEED = 2
-"""A seed whose scripted episode succeeds (measured with the current expert: seeds 0-11 but 1, 4, 5 and 7)."""
+"""A seed whose scripted episode succeeds with the current expert."""
 HOOKED_SEEDS = (1, 14)
 """Seeds whose can stays hooked in the opened fingers when the hand rises straight up (measured on seeds 0-49:
 1, 6, 8, 14, 17, 18, 19, 38, 46; backing off first, all but 19 and 38 succeed)."""

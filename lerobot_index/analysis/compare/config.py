@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_index.envs.tasks import EVAL_SEED, check_environment_state
-from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE
+from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, check_percentiles
 from lerobot_index.policies_configs import preset_path
 
 REPO_ID = "local/index_compare"
@@ -151,11 +151,11 @@ class CompareConfig:
             raise ValueError(f"sweep_tasks {unknown} are not among the configuration's tasks")
         if len({t.task for t in self.tasks}) != len(self.tasks):
             raise ValueError("each task may appear once in `tasks`")
-        if not 0.0 <= self.gamma_low_percentile < self.gamma_high_percentile <= 100.0:
-            raise ValueError(
-                f"gamma_low_percentile={self.gamma_low_percentile:g} and gamma_high_percentile="
-                f"{self.gamma_high_percentile:g}: give 0 <= low < high <= 100"
-            )
+        check_percentiles(
+            self.gamma_low_percentile,
+            self.gamma_high_percentile,
+            "gamma_low_percentile / gamma_high_percentile",
+        )
         if self.environment_state is not None:
             check_environment_state(self.environment_state)
         if not self.use_cameras and self.environment_state is None:
