@@ -8,7 +8,7 @@ import logging
 import sys
 from pathlib import Path
 
-from lerobot_index.cli_options import add_options, given_options
+from lerobot_index.cli_options import add_options, given_options, parse_key_values
 from lerobot_index.envs.tasks import EVAL_SEED
 
 
@@ -369,13 +369,12 @@ def _add_eval(sub) -> None:
     add_options(
         ev,
         EvalSettings,
-        skip=(
-            "env_overrides",
-            "policy_overrides",
-            "same_initial_state",
-            "skip_unread_renders",
-            "torch_threads",
-        ),
+        skip=("env_overrides", "same_initial_state", "skip_unread_renders", "torch_threads"),
+        parsers={"policy_overrides": parse_key_values},
+        helps={
+            "policy_overrides": "policy config fields set on the loaded checkpoint, name=value,... (values "
+            "read as JSON), e.g. noise_scheduler=DDPM,num_inference_steps=100"
+        },
     )
     ev.add_argument(
         "--ready-hand",

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import re
 import types
 import typing
 from collections.abc import Callable
@@ -76,6 +78,28 @@ def given_options(args: argparse.Namespace, settings: type, skip: tuple[str, ...
 def comma_list(text: str) -> list[str]:
     """`a,b , c` -> ["a", "b", "c"]."""
     return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def parse_key_values(text: str) -> dict:
+    """`a=1,b=DDPM,c=[1, 2]` -> {"a": 1, "b": "DDPM", "c": [1, 2]}: each value read as JSON, else kept as
+    text; a comma starts the next pair only where `name=` follows it, so JSON lists keep theirs."""
+    pairs = {}
+    for item in re.split(r",(?=\s*[A-Za-z_]\w*=)", text):
+        if not item.strip():
+            continue
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise argparse.ArgumentTypeError(f"{item!r} is not name=value")
+        try:
+            pairs[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            pairs[key.strip()] = value.strip()
+    return pairs
+
+
+def format_key_values(pairs: dict) -> str:
+    """The text `parse_key_values` reads back as `pairs`."""
+    return ",".join(f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in pairs.items())
 
 
 def _unwrap(kind) -> tuple[object, bool]:

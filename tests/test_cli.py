@@ -1,3 +1,4 @@
+import argparse
 import json
 from pathlib import Path
 
@@ -203,3 +204,27 @@ def test_convert_and_eval_flags_take_their_defaults_and_help_from_the_settings_d
     for name in ("convert", "eval"):
         flags = [a for a in subcommands[name]._actions if a.option_strings and a.dest != "help"]
         assert flags and all(a.help for a in flags), [a.dest for a in flags if not a.help]
+
+
+def test_key_values_read_json_values_keep_text_and_round_trip():
+    from lerobot_index.cli_options import format_key_values, parse_key_values
+
+    pairs = parse_key_values("noise_scheduler=DDPM, num_inference_steps=100,dims=[64, 128],film=true")
+    assert pairs == {"noise_scheduler": "DDPM", "num_inference_steps": 100, "dims": [64, 128], "film": True}
+    assert parse_key_values(format_key_values(pairs)) == pairs
+    with pytest.raises(argparse.ArgumentTypeError, match="name=value"):
+        parse_key_values("num_inference_steps")
+
+
+def test_eval_refuses_an_override_of_a_field_the_policy_lacks_before_any_rollout(
+    tmp_path, monkeypatch, capsys
+):
+    from lerobot_index.analysis import evaluate
+    from tests.policy.factories import small_policy
+
+    small_policy().save_pretrained(tmp_path / "policy")
+    monkeypatch.setattr(evaluate, "_run_episodes", lambda *a: pytest.fail("a rollout started"))
+    args = ["eval", "--policy-path", str(tmp_path / "policy"), "--output-dir", str(tmp_path / "out")]
+    assert main([*args, "--policy-overrides", "num_inference_step=100", "--device", "cpu"]) == 1
+    err = capsys.readouterr().err
+    assert "num_inference_step" in err and "--policy-overrides" in err and err.count("\n") == 1, err

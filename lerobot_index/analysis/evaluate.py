@@ -172,6 +172,13 @@ def evaluate_policy(settings: EvalSettings) -> dict:
         f"{settings.policy_path}, --hand",
         f"evaluate with --hand {trained_hand}, or pass --allow-other-hand to try it on purpose",
     )
+    unknown = [name for name in settings.policy_overrides if not hasattr(policy_cfg, name)]
+    require(
+        not unknown,
+        f"policy type {policy_cfg.type!r} has no config fields {unknown}",
+        f"{settings.policy_path}, --policy-overrides",
+        "name fields of the checkpoint's config.json",
+    )
     for task in settings.tasks:
         check_policy_reads_env(policy_cfg, _env_config(settings, policy_cfg, task), settings.policy_path)
     out = Path(settings.output_dir)
@@ -265,9 +272,7 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
     policy_cfg = PreTrainedConfig.from_pretrained(path)
     policy_cfg.pretrained_path = path
     policy_cfg.device = settings.device or ("cuda" if torch.cuda.is_available() else "cpu")
-    for name, value in settings.policy_overrides.items():
-        if not hasattr(policy_cfg, name):
-            raise ValueError(f"policy type {policy_cfg.type!r} has no config field {name!r}")
+    for name, value in settings.policy_overrides.items():  # names checked by evaluate_policy
         setattr(policy_cfg, name, value)
 
     episodes: list[dict] = []

@@ -10,6 +10,7 @@ from lerobot_index.analysis.compare import CompareConfig, Comparison, resolve_co
 from lerobot_index.analysis.compare.config import preset_type
 from lerobot_index.analysis.funnel_report import load_episodes
 from lerobot_index.cli import main
+from lerobot_index.steps import read_record
 
 TINY = "compare_tiny"
 PAPER_VARIANTS = {
@@ -76,7 +77,7 @@ def test_every_run_has_an_eval_record_and_run_jsons(compared, config):
 
 @pytest.mark.slow
 def test_training_run_json_holds_the_resolved_lerobot_config(compared, config):
-    for name, run in config.runs.items():
+    for name, run in ((n, r) for n, r in config.runs.items() if r.trains):
         record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())
         assert record["config"]["steps"] == config.stage_steps(run, 1)
         assert (
@@ -110,7 +111,7 @@ def test_results_table_counts_equal_the_per_episode_records_pooled_over_training
     results = json.loads((compared / "results.json").read_text())
     table = results["table"]
     labels = {run.label for run in config.runs.values()}
-    assert results["training_seeds"] == {"InDex (tiny)": [0], "ACT": [0, 1]}
+    assert results["training_seeds"] == {"InDex (tiny)": [0], "InDex (tiny, DDIM-3)": [0], "ACT": [0, 1]}
     for label in labels:
         runs = [name for name, run in config.runs.items() if run.label == label]
         episodes = [e for name in runs for e in load_episodes(compared / "runs" / name / "eval")]
@@ -127,7 +128,7 @@ def test_results_table_counts_equal_the_per_episode_records_pooled_over_training
 
 @pytest.mark.slow
 def test_each_run_trains_with_its_own_seed(compared, config):
-    for name in config.runs:
+    for name in (name for name, run in config.runs.items() if run.trains):
         record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())
         assert record["config"]["seed"] == config.run_seed(name)
 
@@ -140,6 +141,21 @@ def test_every_run_evaluated_the_same_episode_seeds(compared, config):
     }
     expected = [(t, config.eval_seed + i) for t in config.task_names for i in range(config.eval_episodes)]
     assert all(s == expected for s in seeds.values()), seeds
+
+
+@pytest.mark.slow
+def test_an_eval_only_run_evaluates_its_source_checkpoint_with_its_overrides_and_trains_nothing(
+    compared, config
+):
+    name, run = next((n, r) for n, r in config.runs.items() if r.eval_of)
+    assert sorted(p.name for p in (compared / "runs" / name).iterdir()) == ["eval"]
+    command = read_record(compared / "runs" / name / "eval")["commands"][0]
+    source = compared / "runs" / run.eval_of / "train_stage2" / "train" / "checkpoints" / "last"
+    assert f"--policy-path={source / 'pretrained_model'}" in command
+    settings = json.loads((compared / "runs" / name / "eval" / "funnel.json").read_text())["settings"]
+    assert settings["policy_overrides"] == run.eval_overrides
+    source_settings = json.loads((compared / "runs" / run.eval_of / "eval" / "funnel.json").read_text())
+    assert source_settings["settings"]["policy_overrides"] == {}
 
 
 @pytest.mark.slow
@@ -186,7 +202,7 @@ def test_shipped_config_plans_every_step_with_existing_presets(tmp_path, name):
     assert folders[: len(cfg.tasks) + 1] == [f"data/collect_{t}" for t in cfg.task_names] + ["data/convert"]
     for run_name, run in cfg.runs.items():
         assert f"runs/{run_name}/eval" in folders
-        for stage in (1, 2) if run.stage2 else (1,):
+        for stage in ((1, 2) if run.stage2 else (1,)) if run.trains else ():
             if stage == 1 and run.stage1_from:
                 continue
             flags = comparison.train_flags(run_name, stage)
@@ -215,7 +231,7 @@ def test_state_config_compares_every_variant_on_four_tasks_with_seeds_where_the_
     seeds: dict[str, set[int]] = {}
     for name in cfg.runs:
         seeds.setdefault(cfg.runs[name].label, set()).add(cfg.run_seed(name))
-    three = {"InDex (tiny)", "Native", "Coupled", "ACT", "Diffusion Policy"}
+    three = {"InDex (tiny)", "InDex (tiny), DDPM-100", "Native", "Coupled", "ACT", "Diffusion Policy"}
     assert {label for label, s in seeds.items() if len(s) == 3} == three
     assert all(len(s) == 1 for label, s in seeds.items() if label not in three)
     assert cfg.sweep_run == "index_full" and cfg.sweep_tasks is None  # the sweep on all four tasks
@@ -294,3 +310,53 @@ def test_index_cosine_per_stage_decays_each_index_stage_over_its_own_updates(tmp
             assert decay == (expected if preset_type(preset) == "index" else []), (name, stage)
             checked.add(preset_type(preset))
     assert {"index", "act"} <= checked  # both kinds of stage were looked at
+
+
+def test_the_state_config_evaluates_every_index_seed_again_with_a_ddpm_100_decoder(tmp_path):
+    cfg = CompareConfig.load("compare_state")
+    comparison = Comparison(cfg, tmp_path)
+    sources = {run.eval_of for run in cfg.runs.values() if run.eval_of}
+    assert sources == {n for n, r in cfg.runs.items() if r.label == "InDex (tiny)"}
+    assert cfg.policy_overrides["index"]["noise_scheduler"] == "DDIM"
+    for name, run in cfg.runs.items():
+        if run.eval_of:
+            assert cfg.run_seed(name) == cfg.run_seed(run.eval_of)
+            command = comparison.eval_command(name, tmp_path / "eval")
+            assert "--policy-overrides=noise_scheduler=DDPM,num_inference_steps=100" in command
+            assert comparison.policy_checkpoint(name) == comparison.policy_checkpoint(run.eval_of)
+
+
+def test_an_eval_only_run_plans_its_source_training_and_no_training_of_its_own(tmp_path):
+    comparison = Comparison(CompareConfig.load(TINY), tmp_path)
+    _, to_run = comparison.plan(["index_full_ddim3"])
+    assert [s.folder for s in to_run] == [
+        "data/collect_Lift",
+        "data/convert",
+        "runs/index_full/train_stage1",
+        "runs/index_full/train_stage2",
+        "runs/index_full_ddim3/eval",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ({"eval_of": "act"}, "earlier run that trains"),
+        ({"eval_of": "missing"}, "earlier run that trains"),
+        ({"eval_of": "index_full", "stage1": "act_baseline"}, "trains nothing"),
+        ({"eval_of": "index_full", "overrides": {"lr": 1.0}}, "trains nothing"),
+        ({"eval_of": "index_full", "seed": 5}, "its seed is that of 'index_full'"),
+    ],
+)
+def test_eval_only_runs_that_could_not_evaluate_a_trained_checkpoint_as_given_are_refused(spec, message):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    runs = dict(data["runs"])
+    runs = {"index_full": runs["index_full"], "again": {"label": "again", **spec}, "act": runs["act"]}
+    with pytest.raises(ValueError, match=message):
+        CompareConfig.from_dict({**data, "runs": runs})
+
+
+def test_the_sweep_must_name_a_run_that_trains():
+    data = json.loads(resolve_config_path(TINY).read_text())
+    with pytest.raises(ValueError, match="sweep_run='index_full_ddim3'"):
+        CompareConfig.from_dict({**data, "sweep_run": "index_full_ddim3"})

@@ -106,3 +106,28 @@ def test_eval_gives_a_policy_reading_robosuite_s_object_state_the_object_layout(
     config.save_pretrained(tmp_path)
     settings = EvalSettings(policy_path=tmp_path, output_dir=tmp_path)
     assert _env_config(settings, config, "Lift").environment_state == "object"
+
+
+def test_policy_overrides_flag_samples_the_decoder_with_the_given_scheduler_and_steps(
+    index_checkpoint, tmp_path, monkeypatch
+):
+    from lerobot_index.policy.hand_decoder import DiffusionHandDecoder
+
+    used = set()
+    sampler = DiffusionHandDecoder.sampler
+
+    def recording_sampler(self):
+        scheduler = sampler(self)
+        used.add((type(scheduler).__name__, len(scheduler.timesteps)))
+        return scheduler
+
+    monkeypatch.setattr(DiffusionHandDecoder, "sampler", recording_sampler)
+    _first_hand_state(
+        index_checkpoint,
+        tmp_path / "ddim",
+        "--policy-overrides",
+        "noise_scheduler=DDIM,num_inference_steps=3",
+    )
+    assert used == {("DDIMScheduler", 3)}
+    settings = json.loads((tmp_path / "ddim" / "funnel.json").read_text())["settings"]
+    assert settings["policy_overrides"] == {"noise_scheduler": "DDIM", "num_inference_steps": 3}

@@ -41,10 +41,20 @@ class RunSpec:
     seed: int | None = None
     """Training seed of this run; None = the configuration's `seed`. The training seeds of one method are
     runs with the same label and other seeds: the table pools their episodes under that label."""
+    eval_of: str | None = None
+    """Instead of training: evaluate the checkpoint of this earlier run (with its seed) under
+    `eval_overrides`, e.g. InDex's decoder sampled with DDPM-100 instead of the DDIM-10 it trained with."""
+    eval_overrides: dict = field(default_factory=dict)
+    """Policy fields set on the loaded checkpoint for this run's evaluation only (`lerobot-index eval
+    --policy-overrides`); the weights are the trained ones."""
 
     @property
     def single_stage(self) -> bool:
         return self.stage2 is None
+
+    @property
+    def trains(self) -> bool:
+        return self.eval_of is None
 
 
 @dataclass
@@ -126,8 +136,12 @@ class CompareConfig:
         return cls.from_dict(json.loads(resolve_config_path(path).read_text()))
 
     def validate(self) -> None:
-        seen_stage1 = set()
+        seen_stage1, trained = set(), set()
         for name, run in self.runs.items():
+            if not run.trains:
+                self._validate_eval_only(name, run, trained)
+                continue
+            trained.add(name)
             if (run.stage1 is None) == (run.stage1_from is None):
                 raise ValueError(f"run {name!r}: give exactly one of stage1 (a preset) and stage1_from")
             if run.stage1_from is not None and run.stage1_from not in seen_stage1:
@@ -144,8 +158,8 @@ class CompareConfig:
                         raise ValueError(f"run {name!r}: {missing.args[0]}") from None
             if run.stage1 is not None and run.stage2 is not None:
                 seen_stage1.add(name)
-        if self.sweep_run is not None and self.sweep_run not in self.runs:
-            raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs")
+        if self.sweep_run is not None and self.sweep_run not in trained:
+            raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs that train")
         unknown = sorted(set(self.sweep_tasks or []) - {t.task for t in self.tasks})
         if unknown:
             raise ValueError(f"sweep_tasks {unknown} are not among the configuration's tasks")
@@ -166,7 +180,7 @@ class CompareConfig:
         runs_by_label: dict[str, set[int]] = {}
         for name, run in self.runs.items():
             seeds = runs_by_label.setdefault(run.label, set())
-            seed = self.seed if run.seed is None else run.seed
+            seed = self.run_seed(name)
             if seed in seeds:
                 raise ValueError(
                     f"run {name!r}: another run labelled {run.label!r} has training seed {seed}; runs of one "
@@ -179,8 +193,26 @@ class CompareConfig:
                 '"task" (the same 16 values on every task) for a configuration of several tasks'
             )
 
+    def _validate_eval_only(self, name: str, run: RunSpec, trained: set[str]) -> None:
+        if run.eval_of not in trained:
+            raise ValueError(f"run {name!r}: eval_of={run.eval_of!r} must name an earlier run that trains")
+        stages = (run.stage1, run.stage2, run.stage1_from, run.steps_stage1, run.steps_stage2)
+        if any(stages) or run.overrides:
+            raise ValueError(
+                f"run {name!r}: an eval_of run trains nothing; give its evaluation settings in eval_overrides"
+            )
+        if run.seed is not None and run.seed != self.run_seed(run.eval_of):
+            raise ValueError(
+                f"run {name!r}: its seed is that of {run.eval_of!r}, whose checkpoint it evaluates (leave it "
+                "out)"
+            )
+
+    def trained_run(self, name: str) -> str:
+        """The run whose checkpoint `name` evaluates: itself, or its `eval_of`."""
+        return self.runs[name].eval_of or name
+
     def run_seed(self, name: str) -> int:
-        seed = self.runs[name].seed
+        seed = self.runs[self.trained_run(name)].seed
         return self.seed if seed is None else seed
 
     def stage_steps(self, run: RunSpec, stage: int) -> int:

@@ -20,6 +20,7 @@ from lerobot_index.analysis.compare.config import (
 )
 from lerobot_index.analysis.compare.report import write_report
 from lerobot_index.analysis.compare.store import ResultsStore, dataset_fingerprint
+from lerobot_index.cli_options import format_key_values
 from lerobot_index.policies_configs import preset_path
 from lerobot_index.steps import Step, git_commit, hms, is_done, read_record, run_step
 from lerobot_index.training import last_checkpoint, lerobot_train, run_tool
@@ -56,7 +57,7 @@ class Comparison:
         return self.out / "runs" / name
 
     def policy_checkpoint(self, name: str) -> Path:
-        """What is evaluated: the last training stage's last checkpoint."""
+        """What is evaluated: the last training stage's last checkpoint (of the `eval_of` run for one)."""
         return last_checkpoint(self.out / self.last_stage(name) / "train")
 
     def stage1_checkpoint(self, name: str) -> Path:
@@ -80,7 +81,7 @@ class Comparison:
             )
         )
         for name, run in c.runs.items():
-            if run.stage1 is not None:
+            if run.trains and run.stage1 is not None:
                 steps.append(
                     Step(
                         f"runs/{name}/train_stage1",
@@ -115,6 +116,8 @@ class Comparison:
         return model.is_dir() and model.parent.resolve().name == get_step_identifier(steps, steps)
 
     def last_stage(self, name: str) -> str:
+        """The step folder of the last stage trained for what `name` evaluates."""
+        name = self.config.trained_run(name)
         stage = "train_stage1" if self.config.runs[name].single_stage else "train_stage2"
         return f"runs/{name}/{stage}"
 
@@ -312,8 +315,9 @@ class Comparison:
         }
 
     def updates(self, name: str) -> list[int]:
-        """Updates of each stage this run trains itself (Stage 1, Stage 2 / the only stage)."""
-        run = self.config.runs[name]
+        """Updates of each stage this run trains itself (Stage 1, Stage 2 / the only stage); an `eval_of`
+        run: those of the run it evaluates."""
+        run = self.config.runs[self.config.trained_run(name)]
         if run.stage1_from:
             return [0, self.config.stage_steps(run, 2)]
         return [self.config.stage_steps(run, s) for s in ((1,) if run.single_stage else (1, 2))]
@@ -342,6 +346,9 @@ class Comparison:
     def eval_command(self, name: str, folder: Path) -> list[str]:
         c = self.config
         command = self._rollout_command("eval", name, folder, c.task_names, c.eval_episodes)
+        overrides = c.runs[name].eval_overrides
+        if overrides:
+            command.append(f"--policy-overrides={format_key_values(overrides)}")
         return [*command, f"--max-videos={c.max_videos}"]
 
     def _eval(self, name: str, folder: Path) -> dict:

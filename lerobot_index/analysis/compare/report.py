@@ -103,6 +103,9 @@ def _results_markdown(results: dict, table_md: str) -> str:
         stages = [f"{p}: {n}" for p, n in zip(presets, run["updates"], strict=True) if p]
         if run["stage1_from"]:
             stages.insert(0, f"Stage 1 of {run['stage1_from']}")
+        if run["eval_of"]:
+            changed = ", ".join(f"{k}={v}" for k, v in run["eval_overrides"].items())
+            stages = [f"the checkpoint of `{run['eval_of']}`, evaluated with {changed or 'its settings'}"]
         wall = " + ".join(f"{k.rsplit('/', 1)[1]} {v / 60:.1f}" for k, v in walls.items())
         lines.append(f"| {run['label']} (`{name}`) | {run['seed']} | {', '.join(stages)} | {wall} |")
     sweep = results["sweep_gamma"]
