@@ -97,9 +97,15 @@ def parse_key_values(text: str) -> dict:
     return pairs
 
 
+def flag_value(value) -> str:
+    """A value as a flag's text: strings as they are, anything else as JSON (`true`, `null`, `[64, 128]`),
+    which both draccus (`--policy.<field>=`) and `parse_key_values` read back."""
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 def format_key_values(pairs: dict) -> str:
     """The text `parse_key_values` reads back as `pairs`."""
-    return ",".join(f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in pairs.items())
+    return ",".join(f"{k}={flag_value(v)}" for k, v in pairs.items())
 
 
 def _unwrap(kind) -> tuple[object, bool]:

@@ -20,7 +20,7 @@ from lerobot_index.analysis.compare.config import (
 )
 from lerobot_index.analysis.compare.report import write_report
 from lerobot_index.analysis.compare.store import ResultsStore, dataset_fingerprint
-from lerobot_index.cli_options import format_key_values
+from lerobot_index.cli_options import flag_value, format_key_values
 from lerobot_index.policies_configs import preset_path
 from lerobot_index.steps import Step, git_commit, hms, is_done, read_record, run_step
 from lerobot_index.training import last_checkpoint, lerobot_train, run_tool
@@ -299,7 +299,7 @@ class Comparison:
             f"--num_workers={c.num_workers}",
             f"--seed={c.run_seed(name)}",
             f"--job_name={name}_stage{stage}",
-            *(f"--policy.{k}={_flag_value(v)}" for k, v in overrides.items()),
+            *(f"--policy.{k}={flag_value(v)}" for k, v in overrides.items()),
         ]
 
     def _train(self, name: str, stage: int, folder: Path) -> dict:
@@ -371,14 +371,6 @@ class Comparison:
         run_tool(command)
         sweep = json.loads((folder / "sweep.json").read_text())
         return {"commands": [command], "config": {"run": self.config.sweep_run}, "summary": sweep["tasks"]}
-
-
-def _flag_value(value) -> str:
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, list | tuple | dict):
-        return json.dumps(value)
-    return "null" if value is None else str(value)
 
 
 def run_compare(
