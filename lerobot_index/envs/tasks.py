@@ -42,6 +42,10 @@ EVAL_SEED = 1000
 """First episode seed of an evaluation: scripted demonstrations are collected from seed 0 on, so seeds from
 here on are unseen by the policies trained on them (a handful of tasks' demos use a few hundred seeds)."""
 
+VALIDATION_SEED = 2000
+"""First episode seed of the validation rollouts that choose a checkpoint: disjoint from the demonstrations'
+seeds and from the `EVAL_SEED` episodes the chosen checkpoint is then reported on."""
+
 
 TASK_STATE_PARTS = (
     ("object_pos", "xyz"),

@@ -150,12 +150,29 @@ def test_an_eval_only_run_evaluates_its_source_checkpoint_with_its_overrides_and
     name, run = next((n, r) for n, r in config.runs.items() if r.eval_of)
     assert sorted(p.name for p in (compared / "runs" / name).iterdir()) == ["eval"]
     command = read_record(compared / "runs" / name / "eval")["commands"][0]
-    source = compared / "runs" / run.eval_of / "train_stage2" / "train" / "checkpoints" / "last"
-    assert f"--policy-path={source / 'pretrained_model'}" in command
+    chosen = read_record(compared / "runs" / run.eval_of / "select")["summary"]["checkpoint"]
+    assert f"--policy-path={chosen}" in command
     settings = json.loads((compared / "runs" / name / "eval" / "funnel.json").read_text())["settings"]
     assert settings["policy_overrides"] == run.eval_overrides
     source_settings = json.loads((compared / "runs" / run.eval_of / "eval" / "funnel.json").read_text())
     assert source_settings["settings"]["policy_overrides"] == {}
+
+
+@pytest.mark.slow
+def test_each_trained_run_is_evaluated_with_the_checkpoint_its_validation_rollouts_chose(compared, config):
+    for name in (n for n, r in config.runs.items() if r.trains):
+        select = read_record(compared / "runs" / name / "select")
+        assert select["config"]["seed"] == config.validation_seed != config.eval_seed
+        for step_id, n in select["summary"]["task_successes"].items():
+            funnel = json.loads((compared / "runs" / name / "select" / step_id / "funnel.json").read_text())
+            counts = funnel["pooled"]["counts"]
+            assert counts["task"] == n and counts["episodes"] == config.validation_episodes * len(
+                config.tasks
+            )
+        command = read_record(compared / "runs" / name / "eval")["commands"][0]
+        assert f"--policy-path={select['summary']['checkpoint']}" in command
+        results = json.loads((compared / "results.json").read_text())
+        assert results["checkpoints"][name]["step"] == select["summary"]["chosen"]
 
 
 @pytest.mark.slow
@@ -334,6 +351,7 @@ def test_an_eval_only_run_plans_its_source_training_and_no_training_of_its_own(t
         "data/convert",
         "runs/index_full/train_stage1",
         "runs/index_full/train_stage2",
+        "runs/index_full/select",
         "runs/index_full_ddim3/eval",
     ]
 
@@ -360,3 +378,61 @@ def test_the_sweep_must_name_a_run_that_trains():
     data = json.loads(resolve_config_path(TINY).read_text())
     with pytest.raises(ValueError, match="sweep_run='index_full_ddim3'"):
         CompareConfig.from_dict({**data, "sweep_run": "index_full_ddim3"})
+
+
+def _validated(tmp_path, successes: dict[str, int]) -> tuple[Comparison, dict]:
+    """compare_tiny with validation, its `index_full` Stage 2 holding these checkpoints whose validation
+    rollouts are on disk with these task successes; returns the comparison and the select step's record."""
+    data = json.loads(resolve_config_path(TINY).read_text())
+    comparison = Comparison(CompareConfig.from_dict({**data, "validation_episodes": 3}), tmp_path)
+    saved = tmp_path / "runs" / "index_full" / "train_stage2" / "train" / "checkpoints"
+    select = tmp_path / comparison.select_step("index_full")
+    for step_id, n in successes.items():
+        (saved / step_id / "pretrained_model").mkdir(parents=True)
+        (select / step_id).mkdir(parents=True)
+        (select / step_id / "funnel.json").write_text(json.dumps({"pooled": {"counts": {"task": n}}}))
+    (saved / "last").symlink_to(saved / max(successes))
+    record = comparison._select("index_full", select)
+    (select / "run.json").write_text(json.dumps(record))
+    return comparison, record
+
+
+@pytest.mark.parametrize(
+    ("successes", "chosen"),
+    [
+        ({"000002": 3, "000004": 2, "000006": 1}, "000002"),
+        ({"000002": 2, "000004": 3, "000006": 3}, "000006"),
+    ],
+)
+def test_validation_chooses_the_checkpoint_with_the_most_task_successes_the_later_on_a_tie(
+    tmp_path, successes, chosen
+):
+    comparison, record = _validated(tmp_path, successes)
+    assert record["summary"]["task_successes"] == successes and record["summary"]["chosen"] == chosen
+    expected = tmp_path / "runs/index_full/train_stage2/train/checkpoints" / chosen / "pretrained_model"
+    for run in ("index_full", "index_full_ddim3"):  # the eval-only run evaluates the same checkpoint
+        assert comparison.policy_checkpoint(run) == expected
+        assert f"--policy-path={expected}" in comparison.eval_command(run, tmp_path / "eval")
+    assert f"--policy-path={expected}" in comparison.sweep_command(tmp_path / "sweep")
+    for command in record["commands"]:  # on the validation seeds, never the eval seeds
+        assert "--seed=2000" in command and "--n-episodes=3" in command
+
+
+def test_with_validation_every_eval_and_the_sweep_wait_for_the_choice_of_their_checkpoint(tmp_path):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    comparison = Comparison(CompareConfig.from_dict({**data, "validation_episodes": 3}), tmp_path)
+    _, to_run = comparison.plan(["index_full_ddim3"])
+    assert [s.folder for s in to_run][-3:] == [
+        "runs/index_full/train_stage2",
+        "runs/index_full/select",
+        "runs/index_full_ddim3/eval",
+    ]
+    needs = {s.folder: s.needs for s in comparison.steps()}
+    assert "runs/index_full/select" in needs["sweep_gamma"] and "runs/act/select" in needs["runs/act/eval"]
+    assert "runs/index_full_ddim3/select" not in needs
+
+
+def test_validation_seeds_that_overlap_the_eval_seeds_are_refused():
+    data = json.loads(resolve_config_path(TINY).read_text())
+    with pytest.raises(ValueError, match="overlap the eval seeds"):
+        CompareConfig.from_dict({**data, "validation_episodes": 5, "validation_seed": data["eval_seed"] - 2})

@@ -6,7 +6,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lerobot_index.envs.tasks import EVAL_SEED, check_environment_state
+from lerobot_index.envs.tasks import EVAL_SEED, VALIDATION_SEED, check_environment_state
 from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, check_percentiles
 from lerobot_index.policies_configs import preset_path
 
@@ -101,7 +101,13 @@ class CompareConfig:
     num_workers: int = 0
     """lerobot-train data-loader workers (0: read in the training process, fastest on a 2-core CPU)."""
     checkpoints: int = 2
-    """Checkpoints saved per training stage (the last one is what resumes and what is evaluated)."""
+    """Checkpoints saved per training stage (the last one is what resumes; with `validation_episodes`, every
+    checkpoint of a run's last stage is a candidate for what is evaluated)."""
+    validation_episodes: int = 0
+    """Per task and checkpoint: rollouts on seeds `validation_seed`, +1, ... that choose which checkpoint of
+    a run's last stage is evaluated (the most task successes; a tie goes to the later one). 0 = evaluate
+    the last checkpoint."""
+    validation_seed: int = VALIDATION_SEED
     eval_episodes: int = 50
     """Per task; episode i of every task uses seed eval_seed + i, for every run."""
     eval_seed: int = EVAL_SEED
@@ -158,6 +164,17 @@ class CompareConfig:
                         raise ValueError(f"run {name!r}: {missing.args[0]}") from None
             if run.stage1 is not None and run.stage2 is not None:
                 seen_stage1.add(name)
+        if self.validation_episodes < 0:
+            raise ValueError(
+                f"validation_episodes={self.validation_episodes}: give 0 (no validation) or more"
+            )
+        validation = range(self.validation_seed, self.validation_seed + self.validation_episodes)
+        if set(validation) & set(range(self.eval_seed, self.eval_seed + self.eval_episodes)):
+            raise ValueError(
+                f"validation seeds {validation.start}-{validation.stop - 1} overlap the eval seeds "
+                f"{self.eval_seed}-{self.eval_seed + self.eval_episodes - 1}: a checkpoint chosen on the "
+                "seeds it is reported on is not a held-out result (move validation_seed)"
+            )
         if self.sweep_run is not None and self.sweep_run not in trained:
             raise ValueError(f"sweep_run={self.sweep_run!r} is not one of the runs that train")
         unknown = sorted(set(self.sweep_tasks or []) - {t.task for t in self.tasks})

@@ -57,8 +57,17 @@ class Comparison:
         return self.out / "runs" / name
 
     def policy_checkpoint(self, name: str) -> Path:
-        """What is evaluated: the last training stage's last checkpoint (of the `eval_of` run for one)."""
-        return last_checkpoint(self.out / self.last_stage(name) / "train")
+        """What is evaluated (of the `eval_of` run for one): the checkpoint of the last training stage that
+        won the validation rollouts, or that stage's last checkpoint without validation."""
+        train_dir = self.out / self.last_stage(name) / "train"
+        if not self.config.validation_episodes:
+            return last_checkpoint(train_dir)
+        chosen = read_record(self.out / self.select_step(name))["summary"]["chosen"]
+        return train_dir / "checkpoints" / chosen / "pretrained_model"
+
+    def select_step(self, name: str) -> str:
+        """The step folder of the validation rollouts that choose the checkpoint `name` evaluates."""
+        return f"runs/{self.config.trained_run(name)}/select"
 
     def stage1_checkpoint(self, name: str) -> Path:
         run = self.config.runs[name]
@@ -99,11 +108,26 @@ class Comparison:
                         present=partial(self.stage_trained, name, 2),
                     )
                 )
-            steps.append(
-                Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d), needs=(self.last_stage(name),))
+            chooses = run.trains and c.validation_episodes > 0
+            if chooses:
+                steps.append(
+                    Step(
+                        self.select_step(name),
+                        lambda d, n=name: self._select(n, d),
+                        needs=(self.last_stage(name),),
+                    )
+                )
+            needs = (
+                (self.last_stage(name), self.select_step(name))
+                if c.validation_episodes
+                else (self.last_stage(name),)
             )
+            steps.append(Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d), needs=needs))
         if c.sweep_run is not None:
-            steps.append(Step("sweep_gamma", self._sweep, needs=(self.last_stage(c.sweep_run),)))
+            needs = (self.last_stage(c.sweep_run),)
+            if c.validation_episodes:
+                needs += (self.select_step(c.sweep_run),)
+            steps.append(Step("sweep_gamma", self._sweep, needs=needs))
         return steps
 
     def stage_trained(self, name: str, stage: int) -> bool:
@@ -323,19 +347,26 @@ class Comparison:
         return [self.config.stage_steps(run, s) for s in ((1,) if run.single_stage else (1, 2))]
 
     def _rollout_command(
-        self, tool: str, run: str, folder: Path, tasks: list[str], episodes: int
+        self,
+        tool: str,
+        checkpoint: Path,
+        folder: Path,
+        tasks: list[str],
+        episodes: int,
+        seed: int | None = None,
     ) -> list[str]:
-        """`lerobot-index eval` / `sweep-gamma` of a run's checkpoint, with the settings both share."""
+        """`lerobot-index eval` / `sweep-gamma` of a checkpoint, with the settings both share (on the eval
+        seeds unless `seed` is given)."""
         c = self.config
         command = [
             str(Path(sys.executable).parent / "lerobot-index"),
             tool,
-            f"--policy-path={self.policy_checkpoint(run)}",
+            f"--policy-path={checkpoint}",
             f"--output-dir={folder}",
             f"--tasks={','.join(tasks)}",
             f"--hand={c.hand}",
             f"--n-episodes={episodes}",
-            f"--seed={c.eval_seed}",
+            f"--seed={c.eval_seed if seed is None else seed}",
             f"--workers={c.eval_workers}",
             f"--device={c.device}",
         ]
@@ -345,11 +376,50 @@ class Comparison:
 
     def eval_command(self, name: str, folder: Path) -> list[str]:
         c = self.config
-        command = self._rollout_command("eval", name, folder, c.task_names, c.eval_episodes)
+        command = self._rollout_command(
+            "eval", self.policy_checkpoint(name), folder, c.task_names, c.eval_episodes
+        )
         overrides = c.runs[name].eval_overrides
         if overrides:
             command.append(f"--policy-overrides={format_key_values(overrides)}")
         return [*command, f"--max-videos={c.max_videos}"]
+
+    def candidate_checkpoints(self, name: str) -> dict[str, Path]:
+        """Step id -> checkpoint, for every checkpoint the last stage of run `name` saved."""
+        saved = self.out / self.last_stage(name) / "train" / "checkpoints"
+        return {
+            d.name: d / "pretrained_model"
+            for d in sorted(saved.iterdir())
+            if d.name != "last" and (d / "pretrained_model").is_dir()
+        }
+
+    def _select(self, name: str, folder: Path) -> dict:
+        """Every saved checkpoint of the run's last stage on the validation seeds; the most task successes
+        wins, the later checkpoint on a tie. Finished checkpoints are kept across an interruption."""
+        c = self.config
+        candidates = self.candidate_checkpoints(name)
+        commands, successes = [], {}
+        for step_id, checkpoint in candidates.items():
+            sub = folder / step_id
+            command = self._rollout_command(
+                "eval", checkpoint, sub, c.task_names, c.validation_episodes, c.validation_seed
+            )
+            command.append("--max-videos=0")
+            if not (sub / "funnel.json").is_file():
+                shutil.rmtree(sub, ignore_errors=True)  # of an interrupted attempt
+                run_tool(command)
+            commands.append(command)
+            successes[step_id] = json.loads((sub / "funnel.json").read_text())["pooled"]["counts"]["task"]
+        chosen = max(reversed(list(successes)), key=successes.__getitem__)
+        return {
+            "commands": commands,
+            "config": {
+                "tasks": c.task_names,
+                "episodes_per_task": c.validation_episodes,
+                "seed": c.validation_seed,
+            },
+            "summary": {"task_successes": successes, "chosen": chosen, "checkpoint": str(candidates[chosen])},
+        }
 
     def _eval(self, name: str, folder: Path) -> dict:
         for stale in ("episodes.json", "funnel.json", "videos"):  # of an interrupted attempt
@@ -363,7 +433,9 @@ class Comparison:
     def sweep_command(self, folder: Path) -> list[str]:
         c = self.config
         tasks, episodes = c.sweep_tasks or c.task_names, c.sweep_episodes or c.eval_episodes
-        command = self._rollout_command("sweep-gamma", c.sweep_run, folder, tasks, episodes)
+        command = self._rollout_command(
+            "sweep-gamma", self.policy_checkpoint(c.sweep_run), folder, tasks, episodes
+        )
         return [*command, f"--offsets={','.join(str(k) for k in c.sweep_offsets)}"]
 
     def _sweep(self, folder: Path) -> dict:

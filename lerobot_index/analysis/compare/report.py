@@ -47,6 +47,7 @@ def write_report(comparison: Comparison) -> dict:
         "training_seeds": {
             label: sorted(c.run_seed(n) for n in evaluated if c.runs[n].label == label) for label in pooled
         },
+        "checkpoints": {name: _chosen_checkpoint(comparison, name) for name in evaluated},
         "not_evaluated": [name for name in c.runs if name not in evaluated],
         "eval_seeds": {t: sorted({s for task, s in reference if task == t}) for t in c.task_names},
         "sweep_gamma": sweep,
@@ -61,6 +62,15 @@ def write_report(comparison: Comparison) -> dict:
     (comparison.out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (comparison.out / "results.md").write_text(_results_markdown(results, markdown(table)))
     return results
+
+
+def _chosen_checkpoint(comparison: Comparison, name: str) -> dict:
+    """Which checkpoint run `name` was evaluated with: the step of the last stage and, where validation
+    rollouts chose it, every candidate's task successes on the validation seeds."""
+    if not comparison.config.validation_episodes:
+        return {"step": "last", "validation_task_successes": None}
+    summary = read_record(comparison.out / comparison.select_step(name))["summary"]
+    return {"step": summary["chosen"], "validation_task_successes": summary["task_successes"]}
 
 
 def _results_markdown(results: dict, table_md: str) -> str:
@@ -80,7 +90,14 @@ def _results_markdown(results: dict, table_md: str) -> str:
         f"{c['device']}; training seeds per method: "
         + ", ".join(f"{label} {seeds}" for label, seeds in results["training_seeds"].items()),
         f"- eval: {c['eval_episodes']} episodes per task, seeds {c['eval_seed']}–"
-        f"{c['eval_seed'] + c['eval_episodes'] - 1}, the same for every run",
+        f"{c['eval_seed'] + c['eval_episodes'] - 1}, the same for every run; "
+        + (
+            f"each run's checkpoint chosen among its last stage's on {c['validation_episodes']} validation "
+            f"episodes per task (seeds {c['validation_seed']}–"
+            f"{c['validation_seed'] + c['validation_episodes'] - 1})"
+            if c["validation_episodes"]
+            else "each run's last checkpoint"
+        ),
         "",
         "## Funnel",
         "",
@@ -94,8 +111,8 @@ def _results_markdown(results: dict, table_md: str) -> str:
         "",
         "## Runs",
         "",
-        "| run | seed | stages (preset: updates) | wall (min) |",
-        "|---|---|---|---|",
+        "| run | seed | stages (preset: updates) | checkpoint (validation successes) | wall (min) |",
+        "|---|---|---|---|---|",
     ]
     for name, run in results["runs"].items():
         walls = {k: v for k, v in results["wall_s"].items() if k.startswith(f"runs/{name}/")}
@@ -107,7 +124,10 @@ def _results_markdown(results: dict, table_md: str) -> str:
             changed = ", ".join(f"{k}={v}" for k, v in run["eval_overrides"].items())
             stages = [f"the checkpoint of `{run['eval_of']}`, evaluated with {changed or 'its settings'}"]
         wall = " + ".join(f"{k.rsplit('/', 1)[1]} {v / 60:.1f}" for k, v in walls.items())
-        lines.append(f"| {run['label']} (`{name}`) | {run['seed']} | {', '.join(stages)} | {wall} |")
+        lines.append(
+            f"| {run['label']} (`{name}`) | {run['seed']} | {', '.join(stages)} | "
+            f"{_checkpoint_cell(results['checkpoints'].get(name))} | {wall} |"
+        )
     sweep = results["sweep_gamma"]
     if sweep:
         offsets = sweep["offsets"]
@@ -128,3 +148,14 @@ def _results_markdown(results: dict, table_md: str) -> str:
             )
         lines += ["", "![sweep](sweep_gamma/sweep.png)"]
     return "\n".join(lines) + "\n"
+
+
+def _checkpoint_cell(chosen: dict | None) -> str:
+    if chosen is None:
+        return "–"
+    successes = chosen["validation_task_successes"]
+    if not successes:
+        return chosen["step"]
+    return ", ".join(
+        f"**{step}**: {n}" if step == chosen["step"] else f"{step}: {n}" for step, n in successes.items()
+    )
