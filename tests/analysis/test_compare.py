@@ -252,6 +252,9 @@ def test_state_config_compares_every_variant_on_four_tasks_with_seeds_where_the_
     assert {label for label, s in seeds.items() if len(s) == 3} == three
     assert all(len(s) == 1 for label, s in seeds.items() if label not in three)
     assert cfg.sweep_run == "index_full" and cfg.sweep_tasks is None  # the sweep on all four tasks
+    assert cfg.validation_episodes >= 10  # checkpoints are chosen on held-out seeds, never the test seeds
+    for run in (r for r in cfg.runs.values() if r.trains):  # evenly spaced candidates, no near-duplicate
+        assert all(cfg.stage_steps(run, s) % cfg.checkpoints == 0 for s in (1, 2))
 
 
 def test_one_stage_runs_get_as_many_updates_as_two_stage_runs():
@@ -338,9 +341,12 @@ def test_the_state_config_evaluates_every_index_seed_again_with_a_ddpm_100_decod
     for name, run in cfg.runs.items():
         if run.eval_of:
             assert cfg.run_seed(name) == cfg.run_seed(run.eval_of)
+            assert comparison.select_step(name) == comparison.select_step(run.eval_of)  # its checkpoint
+            (tmp_path / comparison.select_step(name)).mkdir(parents=True, exist_ok=True)
+            chosen = {"summary": {"chosen": "040000"}}
+            (tmp_path / comparison.select_step(name) / "run.json").write_text(json.dumps(chosen))
             command = comparison.eval_command(name, tmp_path / "eval")
             assert "--policy-overrides=noise_scheduler=DDPM,num_inference_steps=100" in command
-            assert comparison.policy_checkpoint(name) == comparison.policy_checkpoint(run.eval_of)
 
 
 def test_an_eval_only_run_plans_its_source_training_and_no_training_of_its_own(tmp_path):
