@@ -93,16 +93,11 @@ def test_stage2_starts_from_the_stage1_checkpoint_of_its_run(compared, config):
     for name, run in config.runs.items():
         if run.stage2:
             record = json.loads((compared / "runs" / name / "train_stage2" / "run.json").read_text())
-            source = run.stage1_from or name
+            source = compared / "runs" / (run.stage1_from or name) / "train_stage1" / "train" / "checkpoints"
+            # the EMA weights of Stage 1 (compare_tiny averages), as lerobot-train saved them
+            assert config.ema is not None and record["config"]["ema"]["type"] == config.ema["type"]
             assert record["config"]["policy"]["stage1_checkpoint"] == str(
-                compared
-                / "runs"
-                / source
-                / "train_stage1"
-                / "train"
-                / "checkpoints"
-                / "last"
-                / "pretrained_model"
+                source / "last" / "pretrained_model_ema"
             )
 
 
@@ -226,7 +221,8 @@ def test_shipped_config_plans_every_step_with_existing_presets(tmp_path, name):
             assert f"--batch_size={cfg.batch_size}" in flags and f"--seed={cfg.run_seed(run_name)}" in flags
             if stage == 2:  # its own Stage 1, or the one it shares
                 source = tmp_path / "runs" / (run.stage1_from or run_name) / "train_stage1" / "train"
-                assert f"--policy.stage1_checkpoint={source}/checkpoints/last/pretrained_model" in flags
+                model = "pretrained_model_ema" if cfg.ema else "pretrained_model"
+                assert f"--policy.stage1_checkpoint={source}/checkpoints/last/{model}" in flags
 
 
 def test_default_config_compares_every_paper_variant_on_two_tasks_with_50_episodes():
@@ -394,7 +390,7 @@ def _validated(tmp_path, successes: dict[str, int]) -> tuple[Comparison, dict]:
     saved = tmp_path / "runs" / "index_full" / "train_stage2" / "train" / "checkpoints"
     select = tmp_path / comparison.select_step("index_full")
     for step_id, n in successes.items():
-        (saved / step_id / "pretrained_model").mkdir(parents=True)
+        comparison.weights(saved / step_id).mkdir(parents=True)
         (select / step_id).mkdir(parents=True)
         (select / step_id / "funnel.json").write_text(json.dumps({"pooled": {"counts": {"task": n}}}))
     (saved / "last").symlink_to(saved / max(successes))
@@ -415,7 +411,7 @@ def test_validation_chooses_the_checkpoint_with_the_most_task_successes_the_late
 ):
     comparison, record = _validated(tmp_path, successes)
     assert record["summary"]["task_successes"] == successes and record["summary"]["chosen"] == chosen
-    expected = tmp_path / "runs/index_full/train_stage2/train/checkpoints" / chosen / "pretrained_model"
+    expected = tmp_path / "runs/index_full/train_stage2/train/checkpoints" / chosen / "pretrained_model_ema"
     for run in ("index_full", "index_full_ddim3"):  # the eval-only run evaluates the same checkpoint
         assert comparison.policy_checkpoint(run) == expected
         assert f"--policy-path={expected}" in comparison.eval_command(run, tmp_path / "eval")
@@ -442,3 +438,34 @@ def test_validation_seeds_that_overlap_the_eval_seeds_are_refused():
     data = json.loads(resolve_config_path(TINY).read_text())
     with pytest.raises(ValueError, match="overlap the eval seeds"):
         CompareConfig.from_dict({**data, "validation_episodes": 5, "validation_seed": data["eval_seed"] - 2})
+
+
+def test_with_ema_every_stage_averages_and_stage2_starts_from_the_averaged_stage1(tmp_path):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    for ema, model in (
+        ({"type": "constant", "decay": 0.99}, "pretrained_model_ema"),
+        (None, "pretrained_model"),
+    ):
+        comparison = Comparison(CompareConfig.from_dict({**data, "ema": ema}), tmp_path)
+        for name, stage in (("index_full", 1), ("index_full", 2), ("act", 1)):
+            flags = comparison.train_flags(name, stage)
+            assert [f for f in flags if f.startswith("--ema.")] == (
+                ["--ema.type=constant", "--ema.decay=0.99"] if ema else []
+            )
+        stage1 = [f for f in comparison.train_flags("index_full", 2) if "stage1_checkpoint" in f]
+        assert stage1 == [f"--policy.stage1_checkpoint={comparison.stage1_checkpoint('index_full')}"]
+        assert comparison.stage1_checkpoint("index_full").name == model
+
+
+@pytest.mark.parametrize(
+    ("ema", "message"),
+    [
+        ({}, "give its type"),
+        ({"type": "warmup", "decay": 0.9}, "decay"),
+        ({"type": "constant", "decay": 2}, "decay"),
+    ],
+)
+def test_an_ema_lerobot_train_would_refuse_is_refused_before_anything_runs(ema, message):
+    data = json.loads(resolve_config_path(TINY).read_text())
+    with pytest.raises(ValueError, match=message):
+        CompareConfig.from_dict({**data, "ema": ema})

@@ -100,6 +100,10 @@ class CompareConfig:
     batch_size: int = 32
     num_workers: int = 0
     """lerobot-train data-loader workers (0: read in the training process, fastest on a 2-core CPU)."""
+    ema: dict | None = None
+    """LeRobot's EMA of the trained weights in every training stage (`--ema.<key>=<value>`, e.g.
+    `{"type": "warmup"}`): the averaged weights (`pretrained_model_ema/`) are what Stage 2 starts from, what
+    validation chooses among and what is evaluated. None = the trained weights themselves."""
     checkpoints: int = 2
     """Checkpoints saved per training stage (the last one is what resumes; with `validation_episodes`, every
     checkpoint of a run's last stage is a candidate for what is evaluated)."""
@@ -164,6 +168,8 @@ class CompareConfig:
                         raise ValueError(f"run {name!r}: {missing.args[0]}") from None
             if run.stage1 is not None and run.stage2 is not None:
                 seen_stage1.add(name)
+        if self.ema is not None:
+            check_ema(self.ema)
         if self.validation_episodes < 0:
             raise ValueError(
                 f"validation_episodes={self.validation_episodes}: give 0 (no validation) or more"
@@ -244,6 +250,21 @@ class CompareConfig:
     @property
     def task_names(self) -> list[str]:
         return [t.task for t in self.tasks]
+
+
+def check_ema(ema: dict) -> None:
+    """Refuse an EMA that lerobot-train would refuse, before anything trains."""
+    from lerobot.optim import EMAConfig
+
+    settings = dict(ema)
+    name = settings.pop("type", None)
+    choices = sorted(EMAConfig.get_known_choices())
+    if name not in choices:
+        raise ValueError(f"ema={ema}: give its type, one of {choices} (LeRobot's EMAConfig)")
+    try:
+        EMAConfig.get_choice_class(name)(**settings)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"ema={ema}: {error}") from None
 
 
 def resolve_config_path(path: str | Path) -> Path:

@@ -11,6 +11,8 @@ from dataclasses import asdict
 from functools import partial
 from pathlib import Path
 
+from lerobot.utils.constants import PRETRAINED_MODEL_DIR, PRETRAINED_MODEL_EMA_DIR
+
 from lerobot_index.analysis.compare.config import (
     REPO_ID,
     CompareConfig,
@@ -61,9 +63,14 @@ class Comparison:
         won the validation rollouts, or that stage's last checkpoint without validation."""
         train_dir = self.out / self.last_stage(name) / "train"
         if not self.config.validation_episodes:
-            return last_checkpoint(train_dir)
+            return self.weights(last_checkpoint(train_dir).parent)
         chosen = read_record(self.out / self.select_step(name))["summary"]["chosen"]
-        return train_dir / "checkpoints" / chosen / "pretrained_model"
+        return self.weights(train_dir / "checkpoints" / chosen)
+
+    def weights(self, checkpoint: Path) -> Path:
+        """The policy folder of a lerobot-train checkpoint that this comparison uses: the EMA weights with
+        `ema`, the trained ones without."""
+        return checkpoint / (PRETRAINED_MODEL_EMA_DIR if self.config.ema else PRETRAINED_MODEL_DIR)
 
     def select_step(self, name: str) -> str:
         """The step folder of the validation rollouts that choose the checkpoint `name` evaluates."""
@@ -71,7 +78,9 @@ class Comparison:
 
     def stage1_checkpoint(self, name: str) -> Path:
         run = self.config.runs[name]
-        return last_checkpoint(self.run_dir(run.stage1_from or name) / "train_stage1" / "train")
+        return self.weights(
+            last_checkpoint(self.run_dir(run.stage1_from or name) / "train_stage1" / "train").parent
+        )
 
     # --- the plan ------------------------------------------------------------------------------------
     def steps(self) -> list[Step]:
@@ -324,6 +333,7 @@ class Comparison:
             f"--seed={c.run_seed(name)}",
             f"--job_name={name}_stage{stage}",
             *(f"--policy.{k}={flag_value(v)}" for k, v in overrides.items()),
+            *(f"--ema.{k}={flag_value(v)}" for k, v in (c.ema or {}).items()),
         ]
 
     def _train(self, name: str, stage: int, folder: Path) -> dict:
@@ -388,9 +398,9 @@ class Comparison:
         """Step id -> checkpoint, for every checkpoint the last stage of run `name` saved."""
         saved = self.out / self.last_stage(name) / "train" / "checkpoints"
         return {
-            d.name: d / "pretrained_model"
+            d.name: self.weights(d)
             for d in sorted(saved.iterdir())
-            if d.name != "last" and (d / "pretrained_model").is_dir()
+            if d.name != "last" and self.weights(d).is_dir()
         }
 
     def _select(self, name: str, folder: Path) -> dict:
