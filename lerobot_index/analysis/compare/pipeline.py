@@ -117,20 +117,12 @@ class Comparison:
                         present=partial(self.stage_trained, name, 2),
                     )
                 )
-            chooses = run.trains and c.validation_episodes > 0
-            if chooses:
-                steps.append(
-                    Step(
-                        self.select_step(name),
-                        lambda d, n=name: self._select(n, d),
-                        needs=(self.last_stage(name),),
-                    )
-                )
-            needs = (
-                (self.last_stage(name), self.select_step(name))
-                if c.validation_episodes
-                else (self.last_stage(name),)
-            )
+            needs = (self.last_stage(name),)
+            if c.validation_episodes:
+                if run.trains:
+                    select = Step(self.select_step(name), lambda d, n=name: self._select(n, d), needs=needs)
+                    steps.append(select)
+                needs += (self.select_step(name),)
             steps.append(Step(f"runs/{name}/eval", lambda d, n=name: self._eval(n, d), needs=needs))
         if c.sweep_run is not None:
             needs = (self.last_stage(c.sweep_run),)
