@@ -56,6 +56,7 @@ def test_a_recorded_stage1_is_retrained_when_a_stage2_still_to_run_needs_its_che
         "data/convert",
         "runs/index_full/train_stage1",
         "runs/index_full/train_stage2",
+        "runs/index_full/select",
         "runs/index_full/eval",
         "sweep_gamma",
     ]
@@ -65,12 +66,19 @@ def test_recorded_steps_that_no_step_to_run_needs_stay_skipped(tmp_path):
     full = [
         "runs/index_full/train_stage1",
         "runs/index_full/train_stage2",
+        "runs/index_full/select",
         "runs/index_full/eval",
         "sweep_gamma",
     ]
     comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert", *full])
     selected, to_run = comparison.plan(["act"])
-    assert _folders(to_run) == ["data/collect_Lift", "data/convert", "runs/act/train_stage1", "runs/act/eval"]
+    assert _folders(to_run) == [
+        "data/collect_Lift",
+        "data/convert",
+        "runs/act/train_stage1",
+        "runs/act/select",
+        "runs/act/eval",
+    ]
     assert not set(full) & set(_folders(selected))
 
 
@@ -79,7 +87,7 @@ def test_a_present_dataset_is_not_rebuilt_for_a_new_run(tmp_path):
     (comparison.dataset_root / "meta").mkdir(parents=True)
     (comparison.dataset_root / "meta" / "info.json").write_text("{}")
     _, to_run = comparison.plan(["act"])
-    assert _folders(to_run) == ["runs/act/train_stage1", "runs/act/eval"]
+    assert _folders(to_run) == ["runs/act/train_stage1", "runs/act/select", "runs/act/eval"]
 
 
 def test_a_half_trained_local_checkpoint_is_not_the_finished_stage(tmp_path):
@@ -179,3 +187,10 @@ def test_dataset_fingerprint_follows_the_actions_and_nothing_else(tmp_path):
     changed = actions.copy()
     changed[1, 3] += 1e-3
     assert _write_dataset(tmp_path / "c", changed, [0.0, 0.05]) != first
+
+
+def test_a_recorded_choice_of_checkpoint_whose_checkpoint_is_gone_is_kept_and_its_stage_retrained(tmp_path):
+    finished = ["data/collect_Lift", "data/convert", "runs/index_full/train_stage1"]
+    comparison = _store_with(tmp_path, [*finished, "runs/index_full/train_stage2", "runs/index_full/select"])
+    _, to_run = comparison.plan(["index_full_ddim3"])  # evaluates index_full's chosen checkpoint
+    assert _folders(to_run) == [*finished, "runs/index_full/train_stage2", "runs/index_full_ddim3/eval"]
