@@ -122,6 +122,18 @@ def test_results_table_counts_equal_the_per_episode_records_pooled_over_training
 
 
 @pytest.mark.slow
+def test_every_method_is_compared_with_the_first_run_over_its_training_seeds(compared, config):
+    results = json.loads((compared / "results.json").read_text())
+    bootstrap, table = results["bootstrap"], results["table"]
+    assert bootstrap["reference"] == config.runs["index_full"].label
+    assert bootstrap["training_seeds"] == {label: len(s) for label, s in results["training_seeds"].items()}
+    for label, differences in bootstrap["differences"].items():
+        expected = table[label]["average"]["SR_task"] - table[bootstrap["reference"]]["average"]["SR_task"]
+        assert differences["SR_task (average)"]["value"] == pytest.approx(expected, abs=1e-4)
+    assert "## Seeds, episodes and differences" in (compared / "results.md").read_text()
+
+
+@pytest.mark.slow
 def test_each_run_trains_with_its_own_seed(compared, config):
     for name in (name for name, run in config.runs.items() if run.trains):
         record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())
@@ -178,6 +190,12 @@ def test_sweep_evaluates_the_full_model_at_every_offset(compared, config):
         assert [sweep["tasks"][task][str(k)]["counts"]["episodes"] for k in config.sweep_offsets] == [
             config.sweep_episodes
         ] * len(config.sweep_offsets)
+    shifted = json.loads((compared / "results.json").read_text())["sweep_gamma_bootstrap"]["differences"][
+        "+6"
+    ]
+    for task in config.task_names:
+        expected = sweep["tasks"][task]["6"]["SR_task"] - sweep["tasks"][task]["0"]["SR_task"]
+        assert shifted[f"SR_task {task}"]["value"] == pytest.approx(expected, abs=1e-4)
     record = json.loads((compared / "sweep_gamma" / "run.json").read_text())
     assert f"--policy-path={compared / 'runs' / config.sweep_run}" in " ".join(record["commands"][0])
 

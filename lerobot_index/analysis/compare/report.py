@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import asdict
+from pathlib import Path
 from typing import TYPE_CHECKING
 
+from lerobot_index.analysis.bootstrap import markdown as bootstrap_markdown
+from lerobot_index.analysis.bootstrap import seed_episode_bootstrap
 from lerobot_index.steps import machine, now, read_record
 
 if TYPE_CHECKING:
@@ -31,15 +34,21 @@ def write_report(comparison: Comparison) -> dict:
     if differing:
         raise RuntimeError(f"runs {differing} were evaluated on other episodes than the others")
     pooled: dict[str, list] = {}  # the training seeds of one method pool under its label
+    by_seed: dict[str, list] = {}
     for name, eps in episodes.items():
         pooled.setdefault(c.runs[name].label, []).extend(eps)
+        by_seed.setdefault(c.runs[name].label, []).append(eps)
     table = funnel_table(pooled)
+    # every method against the first run's: the comparison's first run is the method under test
+    bootstrap = seed_episode_bootstrap(by_seed, reference=c.runs[evaluated[0]].label)
     plot(table, comparison.out / "funnel.png")
-    sweep = None
+    sweep = sweep_bootstrap = None
     if c.sweep_run is not None and (comparison.out / "sweep_gamma" / "sweep.json").is_file():
         sweep = json.loads((comparison.out / "sweep_gamma" / "sweep.json").read_text())
+        sweep_bootstrap = _sweep_differences(comparison.out / "sweep_gamma", sweep["offsets"])
     results = {
         "table": table,
+        "bootstrap": bootstrap,
         "runs": {
             name: {**asdict(run), "seed": c.run_seed(name), "updates": comparison.updates(name)}
             for name, run in c.runs.items()
@@ -51,6 +60,7 @@ def write_report(comparison: Comparison) -> dict:
         "not_evaluated": [name for name in c.runs if name not in evaluated],
         "eval_seeds": {t: sorted({s for task, s in reference if task == t}) for t in c.task_names},
         "sweep_gamma": sweep,
+        "sweep_gamma_bootstrap": sweep_bootstrap,
         "wall_s": timings,
         "config": asdict(c),
         "config_file": str(comparison.config_file) if comparison.config_file else None,
@@ -60,8 +70,21 @@ def write_report(comparison: Comparison) -> dict:
         "finished": now(),
     }
     (comparison.out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    (comparison.out / "results.md").write_text(_results_markdown(results, markdown(table)))
+    tables = markdown(table), bootstrap_markdown(bootstrap, c.task_names)
+    (comparison.out / "results.md").write_text(_results_markdown(results, *tables))
     return results
+
+
+def _sweep_differences(sweep_dir: Path, offsets: list[int]) -> dict | None:
+    """Each γ̂ shift's task success against no shift, paired on the sweep's episode seeds (the paper: success
+    peaks at 0); None for a sweep without offset 0."""
+    from lerobot_index.analysis.funnel_report import load_episodes
+    from lerobot_index.analysis.sweep_gamma import offset_dir
+
+    if 0 not in offsets:
+        return None
+    by_offset = {f"{k:+d}": [load_episodes(offset_dir(sweep_dir, k))] for k in offsets}
+    return seed_episode_bootstrap(by_offset, reference="+0")
 
 
 def _chosen_checkpoint(comparison: Comparison, name: str) -> dict:
@@ -73,7 +96,7 @@ def _chosen_checkpoint(comparison: Comparison, name: str) -> dict:
     return {"step": summary["chosen"], "validation_task_successes": summary["task_successes"]}
 
 
-def _results_markdown(results: dict, table_md: str) -> str:
+def _results_markdown(results: dict, table_md: str, bootstrap_md: str) -> str:
     c = results["config"]
     git = results["git"]
     lines = [
@@ -109,6 +132,9 @@ def _results_markdown(results: dict, table_md: str) -> str:
         ),
         "![funnel](funnel.png)",
         "",
+        "## Seeds, episodes and differences",
+        "",
+        bootstrap_md,
         "## Runs",
         "",
         "| run | seed | stages (preset: updates) | checkpoint (validation successes) | wall (min) |",
@@ -141,12 +167,20 @@ def _results_markdown(results: dict, table_md: str) -> str:
             "| task | " + " | ".join(f"{k:+d}" for k in offsets) + " |",
             "|---|" + "---|" * len(offsets),
         ]
+        tasks = list(sweep["tasks"])
         for task, by_offset in sweep["tasks"].items():
             rates = [by_offset[str(k)]["SR_task"] for k in offsets]
             lines.append(
                 f"| {task} | " + " | ".join("–" if r is None else f"{100 * r:.0f}" for r in rates) + " |"
             )
         lines += ["", "![sweep](sweep_gamma/sweep.png)"]
+        if results["sweep_gamma_bootstrap"]:
+            lines += [
+                "",
+                "Each shift against none:",
+                "",
+                bootstrap_markdown(results["sweep_gamma_bootstrap"], tasks),
+            ]
     return "\n".join(lines) + "\n"
 
 
