@@ -130,7 +130,7 @@ def markdown(result: dict, tasks: list[str]) -> str:
     columns = [AVERAGE, "P(G|R)", "P(T|G)", *(f"SR_task {t}" for t in tasks)]
     lines = [
         f"Two-level bootstrap ({result['draws']} draws: training seeds, then each task's eval episodes, the "
-        "same episodes for every method). {AVERAGE} in %; the Δ columns: the method minus "
+        f"same episodes for every method). {AVERAGE} in %; the Δ columns: the method minus "
         f"{reference}, in points, **bold** where the 95 % interval excludes 0.",
         "",
         f"| Method | seeds | {AVERAGE} | " + " | ".join(f"Δ {c}" for c in columns) + " |",

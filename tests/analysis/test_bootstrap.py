@@ -15,13 +15,13 @@ TASKS = ("Lift", "Stack")
 EPISODES = 50
 
 
-def _records(successes: dict[str, np.ndarray], grasped: dict[str, np.ndarray] | None = None) -> list[dict]:
-    """Eval records of one trained policy: per task one success flag per eval seed 1000…"""
+def _records(successes: dict[str, np.ndarray]) -> list[dict]:
+    """Eval records of one trained policy: per task one success flag per eval seed 1000…, every episode
+    reached, and grasped where it succeeded."""
     records = []
     for task, flags in successes.items():
-        grasps = flags if grasped is None else grasped[task]
-        for i, (success, grasp) in enumerate(zip(flags, grasps, strict=True)):
-            funnel = {"reached": True, "grasped": bool(grasp), "succeeded": bool(success)}
+        for i, success in enumerate(flags):
+            funnel = {"reached": True, "grasped": bool(success), "succeeded": bool(success)}
             records.append({"task": task, "seed": 1000 + i, "funnel": funnel})
     return records
 
@@ -90,6 +90,7 @@ def test_the_markdown_marks_only_differences_whose_interval_excludes_zero():
     methods = {"A": [_records({"Lift": a})], "B": [_records({"Lift": b})], "C": [_records({"Lift": a})]}
     text = markdown(seed_episode_bootstrap(methods, reference="A"), ["Lift"])
     rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
+    assert f"{AVERAGE} in %" in text
     assert "**+12.0**" in rows["B"] and "**" not in rows["C"] and "reference" in rows["A"]
 
 
