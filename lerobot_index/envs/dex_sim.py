@@ -272,6 +272,19 @@ class DexSim:
         self.object_body_id = model.body_name2id(self.object.root_body)
         self.reach_site_id = model.site_name2id(self.task.reach_site) if self.task.reach_site else None
         self._object_geom_ids = {model.geom_name2id(g) for g in self.object.contact_geoms}
+        self._reach_box_ids = self._object_boxes() if self.task.reach_to_surface else None
+
+    def _object_boxes(self) -> np.ndarray:
+        """Contact geoms of the task object, which `reach_to_surface` measures against (boxes only)."""
+        import mujoco  # here, not at the top: MUJOCO_GL must be set before the first import
+
+        ids = np.array(sorted(self._object_geom_ids))
+        if not np.all(self.env.sim.model.geom_type[ids] == mujoco.mjtGeom.mjGEOM_BOX):
+            raise ValueError(
+                f"task {self.task.name}: reach_to_surface needs an object made of box geoms; "
+                f"{self.task.object_name} has geom types {sorted(set(self.env.sim.model.geom_type[ids]))}"
+            )
+        return ids
 
     def _grasp_geom_groups(self) -> list[list[str]]:
         """[thumb collision geoms, finger collision geoms] of the right hand, from the compiled model.
@@ -438,7 +451,15 @@ class DexSim:
         return data.xpos[self.object_body_id].copy()
 
     def reach_distance(self) -> float:
-        return float(np.linalg.norm(self.grasp_point() - self.object_point()))
+        """Distance (m) from the grasp point to the object point, or to the nearest point of the object's
+        boxes for a `reach_to_surface` task (0 inside one)."""
+        if self._reach_box_ids is None:
+            return float(np.linalg.norm(self.grasp_point() - self.object_point()))
+        data, ids = self.env.sim.data, self._reach_box_ids
+        rot = data.geom_xmat[ids].reshape(-1, 3, 3)
+        local = np.einsum("gji,gj->gi", rot, self.grasp_point() - data.geom_xpos[ids])  # R^T (p - c)
+        half = self.env.sim.model.geom_size[ids]
+        return float(np.linalg.norm(local - np.clip(local, -half, half), axis=-1).min())
 
     def is_grasping(self) -> bool:
         """robosuite's `_check_grasp`: a thumb geom and a finger geom both touch the task object."""

@@ -2,7 +2,9 @@
 
 Task object (what reach and grasp are measured against):
 - Lift: the cube. Stack: cubeA, the cube that is picked and stacked on cubeB. PickPlaceCan: the can.
-  NutAssemblyRound: the round nut; its reach point is the nut's handle site.
+  NutAssemblyRound: the round nut, a ring 10.8 cm across. Its handle site is the target of the environment
+  state's reach vector, but the funnel's reach is measured to the nearest point of the nut's geoms: the
+  expert (and whatever imitates it) pinches the ring wall, 6-8 cm from the handle site.
 Reachability: with the torso upright the right hand falls 13-17 cm short of the table centre, so the env
 leans and yaws the torso at reset and holds it there (waist pitch 0.85 rad, yaw 0.6 rad for Lift and Stack:
 the right shoulder roll sits at its limit when reaching toward the midline).
@@ -22,13 +24,17 @@ class TaskSpec:
     object_name: str
     """Name of the task object's MujocoObject in the robosuite model (its contact geoms define a grasp)."""
     reach_site: str | None
-    """Site whose position is the reach target; None means the object's root body position."""
+    """Site whose position is the object point (the environment state's reach vector points at it); None
+    means the object's root body position."""
     horizon: int
     """Default episode length in control steps at 30 Hz."""
     torso_yaw: float = 0.6
     """Waist yaw (rad) set at reset and held."""
     torso_pitch: float = 0.85
     """Waist pitch, forward lean (rad), set at reset and held."""
+    reach_to_surface: bool = False
+    """The funnel's reach measured to the nearest point of the object's contact geoms (boxes) instead of to
+    the object point: for an object too large for one point to stand for it."""
     object_state_dim: int = 0
     """Size of robosuite's `object-state` observable for this task on the two-armed GR-1 (the env's
     `environment_state` in the "object" layout; checked against robosuite by the tests)."""
@@ -99,6 +105,7 @@ TASKS: dict[str, TaskSpec] = {
             "RoundNut_handle_site",
             400,
             torso_yaw=0.3,
+            reach_to_surface=True,
             object_state_dim=21,
         ),
     )
