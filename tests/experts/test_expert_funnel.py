@@ -5,8 +5,7 @@ import pytest
 
 from lerobot_index.envs.funnel import REACH_TOLERANCE_M
 from lerobot_index.experts.episodes import make_expert_env, run_expert_episode
-
-NUT_SUCCEEDING_SEED = 4  # as in test_nut_assembly_expert.py
+from tests.experts.test_nut_assembly_expert import SUCCEEDING_SEED as NUT_SUCCEEDING_SEED
 
 
 @pytest.mark.parametrize(("task", "seed"), [("Lift", 0), ("NutAssemblyRound", NUT_SUCCEEDING_SEED)])
