@@ -20,6 +20,7 @@ import numpy as np
 
 FLAGS = ("reached", "grasped", "succeeded")
 AVERAGE = "SR_task (average)"
+CONDITIONALS = ("P(G|R)", "P(T|G)")
 DRAWS = 10_000
 
 
@@ -78,11 +79,16 @@ def _summary(point: float, draws: np.ndarray) -> dict:
 
 
 def seed_episode_bootstrap(
-    methods: dict[str, list[list[dict]]], reference: str, draws: int = DRAWS, seed: int = 0
+    methods: dict[str, list[list[dict]]],
+    reference: str,
+    pairs: list[tuple[str, str]] = (),
+    draws: int = DRAWS,
+    seed: int = 0,
 ) -> dict:
-    """Each method's statistics with their two-level bootstrap intervals, and each other method's paired
-    difference from `reference` (method minus reference). `methods`: {label: [one eval record list per
-    training seed]}, every method evaluated on the same episodes."""
+    """Each method's statistics with their two-level bootstrap intervals, each other method's paired
+    difference from `reference` (method minus reference), and the paired difference a − b of each (a, b)
+    of `pairs` whose two methods are both given (the same draws). `methods`: {label: [one eval record list
+    per training seed]}, every method evaluated on the same episodes."""
     if reference not in methods:
         raise ValueError(f"reference {reference!r} is not one of the methods {sorted(methods)}")
     arrays = {}
@@ -102,6 +108,12 @@ def seed_episode_bootstrap(
         seed_idx = rng.integers(0, flags.shape[0], size=(draws, flags.shape[0]))  # each method its own
         points[label] = statistics(flags, tasks)
         sampled[label] = statistics(_resample(flags, seed_idx, episode_idx), tasks)
+
+    def difference(a: str, b: str) -> dict:
+        return {
+            k: _summary(float(points[a][k] - points[b][k]), sampled[a][k] - sampled[b][k]) for k in points[a]
+        }
+
     return {
         "reference": reference,
         "draws": draws,
@@ -110,16 +122,12 @@ def seed_episode_bootstrap(
             label: {k: _summary(float(points[label][k]), sampled[label][k]) for k in points[label]}
             for label in arrays
         },
-        "differences": {
-            label: {
-                k: _summary(
-                    float(points[label][k] - points[reference][k]), sampled[label][k] - sampled[reference][k]
-                )
-                for k in points[label]
-            }
-            for label in arrays
-            if label != reference
-        },
+        "differences": {label: difference(label, reference) for label in arrays if label != reference},
+        "pairs": [
+            {"minuend": a, "subtrahend": b, "differences": difference(a, b)}
+            for a, b in pairs
+            if a in arrays and b in arrays
+        ],
     }
 
 

@@ -105,3 +105,18 @@ def test_the_markdown_marks_only_differences_whose_interval_excludes_zero():
 def test_methods_or_seeds_evaluated_on_other_episodes_are_refused(methods, message):
     with pytest.raises(ValueError, match=message):
         seed_episode_bootstrap(methods, reference="B" if message.startswith("reference") else "A")
+
+
+def test_a_pair_differs_as_its_two_methods_against_the_reference_do_on_the_same_draws():
+    """B − C from `pairs` is (B − A) − (C − A) point for point, and an interval of its own: B and C share
+    their episodes, so B's 6 extra successes resolve against C as against A."""
+    methods = {
+        "A": [_records({"Lift": _flags(25)})],
+        "B": [_records({"Lift": _flags(31)})],
+        "C": [_records({"Lift": _flags(25)})],
+    }
+    result = seed_episode_bootstrap(methods, reference="A", pairs=[("B", "C"), ("B", "not run")])
+    assert [(p["minuend"], p["subtrahend"]) for p in result["pairs"]] == [("B", "C")]
+    pair = result["pairs"][0]["differences"][AVERAGE]
+    assert pair["value"] == pytest.approx(6 / EPISODES)
+    assert pair["CI95"] == result["differences"]["B"][AVERAGE]["CI95"]

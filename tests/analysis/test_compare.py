@@ -134,6 +134,20 @@ def test_every_method_is_compared_with_the_first_run_over_its_training_seeds(com
 
 
 @pytest.mark.slow
+def test_each_claim_of_the_config_is_checked_on_the_table_s_difference(compared, config):
+    results = json.loads((compared / "results.json").read_text())
+    table = results["table"]
+    assert [(c["better"], c["worse"]) for c in results["claims"]] == [
+        (c.better, c.worse) for c in config.claims
+    ]
+    for claim in results["claims"]:
+        expected = table[claim["better"]]["average"]["SR_task"] - table[claim["worse"]]["average"]["SR_task"]
+        assert claim["difference"]["value"] == pytest.approx(expected, abs=1e-4)
+        assert claim["verdict"] in ("holds", "reversed", "not resolved")
+    assert "## The paper's claims" in (compared / "results.md").read_text()
+
+
+@pytest.mark.slow
 def test_each_run_trains_with_its_own_seed(compared, config):
     for name in (name for name, run in config.runs.items() if run.trains):
         record = json.loads((compared / "runs" / name / "train_stage1" / "run.json").read_text())

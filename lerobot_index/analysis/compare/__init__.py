@@ -23,7 +23,8 @@ and a recorded step is redone only when a step still to run needs its data or ch
 seconds.
 
 The package: `config.py` (what to compare), `pipeline.py` (the steps and how each runs), `store.py` (the
-results store), `report.py` (the table, plot and results files); the step runner is `lerobot_index.steps`.
+results store), `report.py` (the table, plot and results files), `claims.py` (the paper's orderings checked
+on the bootstrap); the step runner is `lerobot_index.steps`.
 """
 
 from lerobot_index.analysis.compare.config import CompareConfig, RunSpec, TaskData, resolve_config_path

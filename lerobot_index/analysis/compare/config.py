@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from lerobot_index.analysis.compare.claims import Claim
 from lerobot_index.envs.tasks import EVAL_SEED, VALIDATION_SEED, check_environment_state
 from lerobot_index.intent.bounds import DEFAULT_HIGH_PERCENTILE, DEFAULT_LOW_PERCENTILE, check_percentiles
 from lerobot_index.policies_configs import preset_path
 
 REPO_ID = "local/index_compare"
 """Repo id of the comparison's one dataset (all tasks)."""
+
+REPORT_ONLY_FIELDS = ("claims",)
+"""Fields that say how the report reads the results, not how they are made: left out of the configuration a
+results store records and checks, so that adding a claim keeps every finished step."""
 
 
 @dataclass
@@ -130,6 +135,9 @@ class CompareConfig:
     sweep_tasks: list[str] | None = None
     """Tasks of the sweep (a subset of `tasks`); None = every task. A timing sweep says something only
     where the full model succeeds at zero shift."""
+    claims: list[Claim] = field(default_factory=list)
+    """The paper's orderings of two methods (by label), each checked on the bootstrap difference in the
+    report's "The paper's claims" table."""
     description: str = ""
 
     @classmethod
@@ -137,6 +145,7 @@ class CompareConfig:
         data = dict(data)
         data["tasks"] = [TaskData(**t) for t in data["tasks"]]
         data["runs"] = {name: RunSpec(**spec) for name, spec in data["runs"].items()}
+        data["claims"] = [Claim(**claim) for claim in data.get("claims", [])]
         config = cls(**data)
         config.validate()
         return config
@@ -210,6 +219,8 @@ class CompareConfig:
                     "label are its training seeds and pool under it"
                 )
             seeds.add(seed)
+        for claim in self.claims:
+            claim.check(set(runs_by_label), self.task_names)
         if self.environment_state == "object" and len(self.tasks) > 1:
             raise ValueError(
                 'environment_state="object" differs in size per task, and one dataset holds one size: use '
@@ -229,6 +240,10 @@ class CompareConfig:
                 f"run {name!r}: its seed is that of {run.eval_of!r}, whose checkpoint it evaluates (leave it "
                 "out)"
             )
+
+    def recorded(self) -> dict:
+        """The configuration as a results store records it: every field but `REPORT_ONLY_FIELDS`."""
+        return {k: v for k, v in asdict(self).items() if k not in REPORT_ONLY_FIELDS}
 
     def trained_run(self, name: str) -> str:
         """The run whose checkpoint `name` evaluates: itself, or its `eval_of`."""

@@ -180,7 +180,7 @@ class Comparison:
     @property
     def config_text(self) -> str:
         """The configuration as recorded in OUT/config.json (and in a results store)."""
-        return json.dumps(asdict(self.config), indent=2) + "\n"
+        return json.dumps(self.config.recorded(), indent=2) + "\n"
 
     def import_store(self) -> None:
         """Take the records of the steps the results store has finished and this output folder has not."""

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from lerobot_index.analysis.bootstrap import markdown as bootstrap_markdown
 from lerobot_index.analysis.bootstrap import seed_episode_bootstrap
+from lerobot_index.analysis.compare.claims import claims_markdown, evaluate_claims
 from lerobot_index.steps import machine, now, read_record
 
 if TYPE_CHECKING:
@@ -40,7 +41,9 @@ def write_report(comparison: Comparison) -> dict:
         by_seed.setdefault(c.runs[name].label, []).append(eps)
     table = funnel_table(pooled)
     # every method against the first run's: the comparison's first run is the method under test
-    bootstrap = seed_episode_bootstrap(by_seed, reference=c.runs[evaluated[0]].label)
+    pairs = [(claim.better, claim.worse) for claim in c.claims]
+    bootstrap = seed_episode_bootstrap(by_seed, reference=c.runs[evaluated[0]].label, pairs=pairs)
+    claims = evaluate_claims(c.claims, bootstrap["pairs"])
     plot(table, comparison.out / "funnel.png")
     sweep = sweep_bootstrap = None
     if c.sweep_run is not None and (comparison.out / "sweep_gamma" / "sweep.json").is_file():
@@ -49,6 +52,7 @@ def write_report(comparison: Comparison) -> dict:
     results = {
         "table": table,
         "bootstrap": bootstrap,
+        "claims": claims,
         "runs": {
             name: {**asdict(run), "seed": c.run_seed(name), "updates": comparison.updates(name)}
             for name, run in c.runs.items()
@@ -135,6 +139,7 @@ def _results_markdown(results: dict, table_md: str, bootstrap_md: str) -> str:
         "## Seeds, episodes and differences",
         "",
         bootstrap_md,
+        *(["## The paper's claims", "", claims_markdown(results["claims"])] if results["claims"] else []),
         "## Runs",
         "",
         "| run | seed | stages (preset: updates) | checkpoint (validation successes) | wall (min) |",
