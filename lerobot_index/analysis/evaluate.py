@@ -4,7 +4,8 @@ LeRobot's `eval_info.json` keeps only success. This runs LeRobot's own `rollout(
 policy calls as `lerobot-eval`) one seeded episode at a time and keeps everything: per-episode seed, first
 reach / grasp-held / success step, per-step contacts, grasp-point distance and EEF position, the policy's
 γ̂ chunks where it exposes them (`policy.last_gamma_chunk`), pooled integer counts and the funnel rates.
-The first `max_recordings` episodes per task are also written as rerun recordings (`analysis.viz`).
+The first `max_recordings` episodes per task are also written as rerun recordings (`analysis.viz`). An
+interrupted eval run again keeps the episodes it finished (`analysis.eval_progress`).
 InDex, ACT and Diffusion Policy checkpoints all go through this one path.
 """
 
@@ -27,6 +28,7 @@ from lerobot.configs.types import FeatureType
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE
 from tqdm import tqdm
 
+from lerobot_index.analysis.eval_progress import EpisodeProgress, episode_key
 from lerobot_index.analysis.intervals import funnel_with_intervals
 from lerobot_index.analysis.viz import HandIntent, record_rollout, rollout_arrays
 from lerobot_index.envs.tasks import EVAL_SEED, TASK_STATE_NAMES
@@ -184,21 +186,28 @@ def evaluate_policy(settings: EvalSettings) -> dict:
     out = Path(settings.output_dir)
     (out / "videos").mkdir(parents=True, exist_ok=True)
     jobs = [(task, i) for task in settings.tasks for i in range(settings.n_episodes)]
-    workers = max(1, min(settings.workers, len(jobs)))
+    progress = EpisodeProgress(out)
+    finished = progress.start(episode_key(settings))
+    kept = [finished[job] for job in jobs if job in finished]
+    todo = [job for job in jobs if job not in finished]
+    if kept:
+        logger.info("%d of %d episodes finished before, kept from %s", len(kept), len(jobs), progress.folder)
+    workers = max(1, min(settings.workers, len(todo)))
     if workers == 1:
-        episodes = _run_episodes(settings, jobs)
+        parts = [_run_episodes(settings, todo)]
     else:
-        shards = [jobs[w::workers] for w in range(workers)]
+        shards = [todo[w::workers] for w in range(workers)]
         with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
             parts = list(pool.map(_run_episodes, [settings] * workers, shards))
-        order = {job: n for n, job in enumerate(jobs)}
-        episodes = sorted(chain.from_iterable(parts), key=lambda e: order[(e["task"], e["episode"])])
+    order = {job: n for n, job in enumerate(jobs)}
+    episodes = sorted(chain(kept, *parts), key=lambda e: order[(e["task"], e["episode"])])
 
     summary = summarize(episodes, settings.tasks)
     summary["settings"] = {k: str(v) if isinstance(v, Path) else v for k, v in asdict(settings).items()}
     summary["policy_type"] = policy_cfg.type
     (out / "episodes.json").write_text(json.dumps(episodes) + "\n")
     (out / "funnel.json").write_text(json.dumps(summary, indent=2) + "\n")
+    progress.clear()
     logger.info("eval written to %s", out)
     return summary
 
@@ -276,6 +285,7 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
         setattr(policy_cfg, name, value)
 
     episodes: list[dict] = []
+    progress = EpisodeProgress(out)
     policy = preprocessor = postprocessor = None
     for task in dict.fromkeys(task for task, _ in jobs):
         env_cfg = _env_config(settings, policy_cfg, task)
@@ -359,6 +369,7 @@ def _run_episodes(settings: EvalSettings, jobs: list[tuple[str, int]]) -> list[d
                         str(path),
                     )
                     record["recording"] = str(rrd.relative_to(out))
+                progress.add(record)
                 episodes.append(record)
         finally:
             vec.close()

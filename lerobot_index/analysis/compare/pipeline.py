@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import shutil
 import sys
 import time
 from dataclasses import asdict
@@ -397,7 +396,8 @@ class Comparison:
 
     def _select(self, name: str, folder: Path) -> dict:
         """Every saved checkpoint of the run's last stage on the validation seeds; the most task successes
-        wins, the later checkpoint on a tie. Finished checkpoints are kept across an interruption."""
+        wins, the later checkpoint on a tie. Finished checkpoints and episodes are kept across an
+        interruption."""
         c = self.config
         candidates = self.candidate_checkpoints(name)
         commands, successes = [], {}
@@ -408,8 +408,7 @@ class Comparison:
             )
             command.append("--max-videos=0")
             if not (sub / "funnel.json").is_file():
-                shutil.rmtree(sub, ignore_errors=True)  # of an interrupted attempt
-                run_tool(command)
+                run_tool(command)  # an interrupted attempt's finished episodes are kept (eval_progress)
             commands.append(command)
             successes[step_id] = json.loads((sub / "funnel.json").read_text())["pooled"]["counts"]["task"]
         chosen = max(reversed(list(successes)), key=successes.__getitem__)
@@ -424,9 +423,10 @@ class Comparison:
         }
 
     def _eval(self, name: str, folder: Path) -> dict:
-        for stale in ("episodes.json", "funnel.json", "videos"):  # of an interrupted attempt
-            path = folder / stale
-            shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
+        # An interrupted attempt's finished episodes are kept by the eval itself (eval_progress); its
+        # records of the whole run, if it got that far, are of a step that did not finish.
+        for stale in ("episodes.json", "funnel.json"):
+            (folder / stale).unlink(missing_ok=True)
         command = self.eval_command(name, folder)
         run_tool(command)
         summary = json.loads((folder / "funnel.json").read_text())
