@@ -44,6 +44,12 @@ def env_info_json(env_name: str, env_kwargs: dict) -> str:
     return json.dumps(info, default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o))
 
 
+def count_demos(path: str | Path) -> int:
+    """The complete demos in a robosuite demo file (one interrupted mid-write is not)."""
+    with h5py.File(path, "r") as f:
+        return sum(COMPLETE_MARK in demo.attrs for demo in f.get("data", {}).values())
+
+
 class DemoFile:
     """An open robosuite demo file that episodes are appended to."""
 

@@ -4,12 +4,14 @@ its finished steps alone (no data, no checkpoints), redoing only what a step sti
 import json
 import os
 
+import h5py
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from lerobot_index.analysis.compare import CompareConfig, Comparison, ResultsStore, Step, dataset_fingerprint
+from lerobot_index.experts.demo_hdf5 import COMPLETE_MARK
 
 TINY = "compare_tiny"
 
@@ -82,12 +84,41 @@ def test_recorded_steps_that_no_step_to_run_needs_stay_skipped(tmp_path):
     assert not set(full) & set(_folders(selected))
 
 
+def _fake_dataset(comparison, episodes):
+    (comparison.dataset_root / "meta").mkdir(parents=True)
+    (comparison.dataset_root / "meta" / "info.json").write_text(json.dumps({"total_episodes": episodes}))
+
+
+def _fake_demo_file(comparison, task, complete, interrupted=0):
+    with h5py.File(comparison.demo_file(task), "w") as f:
+        for i in range(complete + interrupted):
+            demo = f.create_group(f"data/demo_{i + 1}")
+            if i < complete:
+                demo.attrs[COMPLETE_MARK] = 10
+
+
 def test_a_present_dataset_is_not_rebuilt_for_a_new_run(tmp_path):
     comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert"])
-    (comparison.dataset_root / "meta").mkdir(parents=True)
-    (comparison.dataset_root / "meta" / "info.json").write_text("{}")
+    _fake_dataset(comparison, sum(t.demos for t in comparison.config.tasks))
     _, to_run = comparison.plan(["act"])
     assert _folders(to_run) == ["runs/act/train_stage1", "runs/act/select", "runs/act/eval"]
+
+
+def test_a_dataset_short_of_episodes_is_rebuilt(tmp_path):
+    comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert"])
+    _fake_dataset(comparison, sum(t.demos for t in comparison.config.tasks) - 1)
+    _, to_run = comparison.plan(["act"])
+    assert _folders(to_run)[:2] == ["data/collect_Lift", "data/convert"]
+
+
+def test_a_demo_file_left_short_by_a_killed_collect_is_collected_again(tmp_path):
+    comparison = _store_with(tmp_path, ["data/collect_Lift", "data/convert"])
+    (task,) = comparison.config.tasks
+    comparison.demo_file(task).parent.mkdir(parents=True, exist_ok=True)  # the imported record is there
+    _fake_demo_file(comparison, task, complete=task.demos - 1, interrupted=1)
+    assert _folders(comparison.plan(["act"])[1])[:2] == ["data/collect_Lift", "data/convert"]
+    _fake_demo_file(comparison, task, complete=task.demos)
+    assert _folders(comparison.plan(["act"])[1])[0] == "data/convert"
 
 
 def test_a_half_trained_local_checkpoint_is_not_the_finished_stage(tmp_path):

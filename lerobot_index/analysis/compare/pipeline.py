@@ -86,7 +86,7 @@ class Comparison:
         c = self.config
         collects = tuple(f"data/collect_{t.task}" for t in c.tasks)
         steps = [
-            Step(folder, lambda d, t=t: self._collect(t), present=lambda t=t: self.demo_file(t).is_file())
+            Step(folder, lambda d, t=t: self._collect(t), present=partial(self.demos_collected, t))
             for folder, t in zip(collects, c.tasks, strict=True)
         ]
         steps.append(
@@ -94,7 +94,7 @@ class Comparison:
                 "data/convert",
                 lambda d: self._convert(),
                 needs=collects,
-                present=lambda: (self.dataset_root / "meta" / "info.json").is_file(),
+                present=self.dataset_converted,
             )
         )
         for name, run in c.runs.items():
@@ -129,6 +129,19 @@ class Comparison:
                 needs += (self.select_step(c.sweep_run),)
             steps.append(Step("sweep_gamma", self._sweep, needs=needs))
         return steps
+
+    def demos_collected(self, task: TaskData) -> bool:
+        """Whether this machine holds all of a task's demos (a collect killed midway leaves fewer)."""
+        from lerobot_index.experts.demo_hdf5 import count_demos
+
+        path = self.demo_file(task)
+        return path.is_file() and count_demos(path) >= task.demos
+
+    def dataset_converted(self) -> bool:
+        """Whether this machine holds the converted dataset with every task's demos."""
+        info = self.dataset_root / "meta" / "info.json"
+        expected = sum(t.demos for t in self.config.tasks)
+        return info.is_file() and json.loads(info.read_text()).get("total_episodes") == expected
 
     def stage_trained(self, name: str, stage: int) -> bool:
         """Whether this machine holds the finished checkpoint of a run's stage (a half-trained copy of a stage
