@@ -220,8 +220,72 @@ def test_dataset_fingerprint_follows_the_actions_and_nothing_else(tmp_path):
     assert _write_dataset(tmp_path / "c", changed, [0.0, 0.05]) != first
 
 
-def test_a_recorded_choice_of_checkpoint_whose_checkpoint_is_gone_is_kept_and_its_stage_retrained(tmp_path):
-    finished = ["data/collect_Lift", "data/convert", "runs/index_full/train_stage1"]
-    comparison = _store_with(tmp_path, [*finished, "runs/index_full/train_stage2", "runs/index_full/select"])
+def test_what_was_recorded_from_a_stage_that_must_be_retrained_is_redone_with_it(tmp_path):
+    full = ["runs/index_full/train_stage1", "runs/index_full/train_stage2", "runs/index_full/select"]
+    recorded = ["data/collect_Lift", "data/convert", *full, "runs/index_full/eval", "sweep_gamma"]
+    comparison = _store_with(tmp_path, [*recorded, "runs/act/train_stage1"])
     _, to_run = comparison.plan(["index_full_ddim3"])  # evaluates index_full's chosen checkpoint
-    assert _folders(to_run) == [*finished, "runs/index_full/train_stage2", "runs/index_full_ddim3/eval"]
+    # The choice, the evaluation and the sweep were of weights this machine no longer has; ACT's were not.
+    assert _folders(to_run) == [
+        *recorded[:5],
+        "runs/index_full/eval",
+        "runs/index_full_ddim3/eval",
+        "sweep_gamma",
+    ]
+
+
+class _Retrained:
+    """A recorded training stage whose checkpoint is gone, the choice and evaluation recorded from it, and a
+    new evaluation of it that makes the stage train again, to `weights` (a digest)."""
+
+    STEPS = ("runs/act/train_stage1", "runs/act/select", "runs/act/eval")
+    NEW = "runs/act/eval_again"
+
+    def __init__(self, tmp_path, monkeypatch, recorded_weights, weights):
+        import lerobot_index.analysis.compare.pipeline as pipeline
+
+        monkeypatch.setattr(pipeline, "write_report", lambda comparison: {})
+        self.comparison = Comparison(CompareConfig.load(TINY), tmp_path / "out")
+        self.ran = []
+        train, select, evaluate = self.STEPS
+        self.comparison.steps = lambda: [
+            Step(train, self._run(train, weights_sha256=weights), present=lambda: False),
+            Step(select, self._run(select), needs=(train,)),
+            Step(evaluate, self._run(evaluate), needs=(train, select)),
+            Step(self.NEW, self._run(self.NEW), needs=(train, select)),
+        ]
+        summaries = [{"weights_sha256": recorded_weights} if recorded_weights else {}, {"old": 1}, {"old": 1}]
+        for folder, summary in zip(self.STEPS, summaries, strict=True):
+            _record(self.comparison.out / folder, **summary)
+        (self.comparison.out / select / "checkpoint_a" / "funnel.json").parent.mkdir()
+        (self.comparison.out / select / "checkpoint_a" / "funnel.json").write_text("{}")
+
+    def _run(self, folder, **summary):
+        def run(directory):
+            self.ran.append(folder)
+            return {"summary": summary or {"old": 0}}
+
+        return run
+
+    def summary(self, folder):
+        return json.loads((self.comparison.out / folder / "run.json").read_text())["summary"]
+
+
+def test_records_from_a_stage_retrained_to_the_same_weights_are_kept(tmp_path, monkeypatch):
+    retrained = _Retrained(tmp_path, monkeypatch, recorded_weights="a", weights="a")
+    retrained.comparison.run(["act"])
+    assert retrained.ran == ["runs/act/train_stage1", _Retrained.NEW]
+    assert retrained.summary("runs/act/eval") == {"old": 1}
+
+
+@pytest.mark.parametrize("recorded_weights", ["a", None], ids=["other-weights", "record-without-digest"])
+def test_records_from_a_stage_retrained_to_other_weights_are_redone_from_scratch(
+    tmp_path, monkeypatch, recorded_weights
+):
+    retrained = _Retrained(tmp_path, monkeypatch, recorded_weights=recorded_weights, weights="b")
+    retrained.comparison.run(["act"])
+    assert retrained.ran == [*_Retrained.STEPS, _Retrained.NEW]
+    assert retrained.summary("runs/act/eval") == {"old": 0}
+    assert not (
+        retrained.comparison.out / "runs/act/select/checkpoint_a"
+    ).exists()  # no old validation reused

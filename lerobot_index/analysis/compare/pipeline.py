@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
+import shutil
 import sys
 import time
 from dataclasses import asdict
@@ -163,8 +165,9 @@ class Comparison:
 
     def plan(self, only: list[str] | None = None) -> tuple[list[Step], list[Step]]:
         """(the selected steps, the ones of them to run) in execution order. `only`: these runs (and the
-        sweep if its run is among them) instead of every run. A step runs when it is not done, or when a
-        step that runs needs outputs of it that are not on disk (a step recorded in a results store)."""
+        sweep if its run is among them) instead of every run. A step runs when it is not done, when a step
+        that runs needs outputs of it that are not on disk (a step recorded in a results store), or when it
+        was recorded from a training stage that runs again."""
         steps = self.steps()
         unknown = sorted(set(only or []) - set(self.config.runs))
         if unknown:
@@ -186,8 +189,27 @@ class Comparison:
                 if need not in pending and not (self.is_done(needed) and needed.present()):
                     pending.add(need)
                     queue.append(need)
+        # A recorded stage trained again may not give the same weights: whatever was recorded from the old
+        # ones (its choice of checkpoint, evaluations, later stages) is redone with it (`run` keeps those
+        # records when the weights come out identical).
+        from_new_weights = {f for f in pending if is_training(f) and self.is_done(by_folder[f])}
+        for step in steps:  # in order: a step's needs come before it
+            if set(step.needs) & from_new_weights and (step.folder in pending or self.is_done(step)):
+                pending.add(step.folder)
+                from_new_weights.add(step.folder)
         selected = {s.folder for s in targets} | pending
         return [s for s in steps if s.folder in selected], [s for s in steps if s.folder in pending]
+
+    def upstream_training(self, folder: str) -> set[str]:
+        """The training steps whose outputs the step `folder` reads, directly or through other steps."""
+        by_folder = {s.folder: s for s in self.steps()}
+        found, queue = set(), list(by_folder[folder].needs)
+        while queue:
+            need = queue.pop()
+            if need not in found:
+                found.add(need)
+                queue.extend(by_folder[need].needs)
+        return {f for f in found if is_training(f)}
 
     @property
     def config_text(self) -> str:
@@ -217,19 +239,33 @@ class Comparison:
         self.import_store()
         steps, to_run = self.plan(only)
         run_now = {s.folder for s in to_run}
+        retrained, reproduced = set(), set()  # training steps redone here / those giving the recorded weights
         start = time.perf_counter()
         for index, step in enumerate(steps, 1):
             folder = self.out / step.folder
             elapsed = hms(time.perf_counter() - start)
+            recorded = read_record(folder) if self.is_done(step) else None
+            upstream = self.upstream_training(step.folder) & retrained
+            if recorded is not None and upstream and upstream <= reproduced and step.present():
+                logger.info(
+                    "[%d/%d] %-36s kept: %s trained again to the recorded weights",
+                    *(index, len(steps), step.folder, ", ".join(sorted(upstream))),
+                )
+                continue
             if step.folder not in run_now:
                 logger.info(
                     "[%d/%d] %-36s done before, skipped (elapsed %s)", index, len(steps), step.folder, elapsed
                 )
                 continue
             logger.info("[%d/%d] %-36s running ... (elapsed %s)", index, len(steps), step.folder, elapsed)
-            recorded = read_record(folder) if self.is_done(step) else None
+            if recorded is not None and upstream:
+                shutil.rmtree(folder)  # records of the old weights; nothing of them may be reused
             record = run_step(self.out, step, self.commit)
             self._check_reproduced(step, recorded, record)
+            if is_training(step.folder) and recorded is not None:
+                retrained.add(step.folder)
+                if same_weights(recorded, record):
+                    reproduced.add(step.folder)
             if self.store is not None:
                 self.store.export(self.out, step.folder)
             logger.info("[%d/%d] %-36s finished in %s", index, len(steps), step.folder, hms(record["wall_s"]))
@@ -349,6 +385,7 @@ class Comparison:
             "summary": {
                 "checkpoint": str(resolved.parent),
                 "steps": self.config.stage_steps(self.config.runs[name], stage),
+                "weights_sha256": weights_digest(self.weights(resolved.parent.parent)),
             },
         }
 
@@ -458,6 +495,25 @@ class Comparison:
         run_tool(command)
         sweep = json.loads((folder / "sweep.json").read_text())
         return {"commands": [command], "config": {"run": self.config.sweep_run}, "summary": sweep["tasks"]}
+
+
+def is_training(folder: str) -> bool:
+    return Path(folder).name.startswith("train_stage")
+
+
+def weights_digest(policy_dir: Path) -> str:
+    """SHA-256 of a policy folder's weight files (what training produced, not the paths in its configs)."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(policy_dir).glob("*.safetensors")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def same_weights(recorded: dict, rebuilt: dict) -> bool:
+    """Whether a stage trained again gave the weights it was recorded with (unknown for older records)."""
+    before = recorded.get("summary", {}).get("weights_sha256")
+    return before is not None and before == rebuilt["summary"]["weights_sha256"]
 
 
 def run_compare(
