@@ -23,10 +23,11 @@ PARTIAL_DIR = "episodes.partial"
 _NOT_IN_RECORDS = ("output_dir", "tasks", "n_episodes", "workers")
 
 
-def checkpoint_digest(policy_path: Path) -> str:
-    """SHA-256 over the names and bytes of the files of a `pretrained_model/` folder."""
+def checkpoint_digest(policy_path: Path, pattern: str = "*") -> str:
+    """SHA-256 over the names and bytes of the files of a `pretrained_model/` folder (those matching
+    `pattern`: "*.safetensors" for the weights alone)."""
     digest = hashlib.sha256()
-    for path in sorted(p for p in Path(policy_path).iterdir() if p.is_file()):
+    for path in sorted(p for p in Path(policy_path).glob(pattern) if p.is_file()):
         digest.update(path.name.encode())
         with path.open("rb") as f:
             for block in iter(lambda: f.read(1 << 20), b""):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import shutil
@@ -23,6 +22,7 @@ from lerobot_index.analysis.compare.config import (
 )
 from lerobot_index.analysis.compare.report import write_report
 from lerobot_index.analysis.compare.store import ResultsStore, dataset_fingerprint
+from lerobot_index.analysis.eval_progress import checkpoint_digest
 from lerobot_index.cli_options import flag_value, format_key_values
 from lerobot_index.policies_configs import preset_path
 from lerobot_index.steps import Step, git_commit, hms, is_done, read_record, run_step
@@ -385,7 +385,8 @@ class Comparison:
             "summary": {
                 "checkpoint": str(resolved.parent),
                 "steps": self.config.stage_steps(self.config.runs[name], stage),
-                "weights_sha256": weights_digest(self.weights(resolved.parent.parent)),
+                # the weights only: the configs beside them hold this machine's paths
+                "weights_sha256": checkpoint_digest(self.weights(resolved.parent.parent), "*.safetensors"),
             },
         }
 
@@ -499,15 +500,6 @@ class Comparison:
 
 def is_training(folder: str) -> bool:
     return Path(folder).name.startswith("train_stage")
-
-
-def weights_digest(policy_dir: Path) -> str:
-    """SHA-256 of a policy folder's weight files (what training produced, not the paths in its configs)."""
-    digest = hashlib.sha256()
-    for path in sorted(Path(policy_dir).glob("*.safetensors")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
 
 
 def same_weights(recorded: dict, rebuilt: dict) -> bool:
