@@ -189,6 +189,54 @@ def test_a_record_over_the_size_limit_comes_back_byte_identical_from_its_compres
     assert not list(fresh.rglob(f"*{ResultsStore.PACKED}"))
 
 
+def _finished_eval(out, episodes=b"[]"):
+    (out / "runs/act/eval").mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text("{}")
+    _record(out / "runs/act/eval")
+    (out / "runs/act/eval/episodes.json").write_bytes(episodes)
+
+
+def test_an_export_cut_off_midway_leaves_no_finished_record(tmp_path, monkeypatch):
+    import lerobot_index.analysis.compare.store as store_module
+
+    out, store = tmp_path / "out", ResultsStore(tmp_path / "store")
+    _finished_eval(out)
+    copy = store_module.shutil.copy2
+
+    def killed_at_run_json(source, target):
+        if source.name == "run.json":
+            raise KeyboardInterrupt
+        return copy(source, target)
+
+    monkeypatch.setattr(store_module.shutil, "copy2", killed_at_run_json)
+    with pytest.raises(KeyboardInterrupt):
+        store.export(out, "runs/act/eval")
+    assert not (store.root / "runs/act/eval/.done").exists()
+    assert store.import_records(tmp_path / "fresh", ["runs/act/eval"]) == []
+
+
+def test_a_step_finished_here_but_missing_from_the_store_is_exported_on_the_next_run(tmp_path):
+    comparison = _store_with(tmp_path, ["data/collect_Lift"])
+    _finished_eval(comparison.out)
+    store = comparison.store.root
+    assert not (store / "runs/act/eval/.done").exists()  # killed after the step, before its export
+    comparison.import_store()  # what every `run` starts with
+    assert (store / "runs/act/eval/.done").is_file()
+    assert (store / "runs/act/eval/episodes.json").read_bytes() == b"[]"
+
+
+def test_a_redone_step_leaves_none_of_its_old_record_in_the_store(tmp_path):
+    out, store = tmp_path / "out", ResultsStore(tmp_path / "store")
+    large = json.dumps([{"seed": i, "steps": list(range(i % 60))} for i in range(40_000)]).encode()
+    _finished_eval(out, large)
+    store.export(out, "runs/act/eval")  # stored compressed
+    _finished_eval(out, b"[]")  # redone, now small enough to store as it is
+    store.export(out, "runs/act/eval")
+    fresh = tmp_path / "fresh"
+    store.import_records(fresh, ["runs/act/eval"])
+    assert (fresh / "runs/act/eval/episodes.json").read_bytes() == b"[]"
+
+
 def test_a_rebuilt_dataset_with_other_actions_is_refused():
     convert = Step("data/convert", run=lambda d: {})
     with pytest.raises(RuntimeError, match="differs from the one the recorded runs trained on"):

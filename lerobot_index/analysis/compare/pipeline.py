@@ -217,13 +217,18 @@ class Comparison:
         return json.dumps(self.config.recorded(), indent=2) + "\n"
 
     def import_store(self) -> None:
-        """Take the records of the steps the results store has finished and this output folder has not."""
+        """Take the records of the steps the results store has finished and this output folder has not, and
+        give the store those this folder finished that it has no record of."""
         if self.store is None:
             return
         self.store.check_config(self.config_text)
-        imported = self.store.import_records(self.out, [s.folder for s in self.steps()])
+        folders = [s.folder for s in self.steps()]
+        imported = self.store.import_records(self.out, folders)
         if imported:
             logger.info("from the results store %s: %d finished steps", self.store.root, len(imported))
+        exported = self.store.export_unrecorded(self.out, folders)
+        if exported:
+            logger.info("to the results store %s: %d steps finished before", self.store.root, len(exported))
 
     def run(self, only: list[str] | None = None) -> dict:
         self.out.mkdir(parents=True, exist_ok=True)

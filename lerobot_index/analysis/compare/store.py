@@ -7,6 +7,8 @@ import logging
 import shutil
 from pathlib import Path
 
+from lerobot_index.steps import DONE_MARKER
+
 logger = logging.getLogger(__name__)
 
 
@@ -63,10 +65,17 @@ class ResultsStore:
         return imported
 
     def export(self, out: Path, folder: str) -> None:
+        """Replace the store's record of step `folder` with the finished one in `out` (a step redone leaves
+        none of its old files behind). The marker goes last, so that an export cut off midway leaves no
+        record taken for finished (`export_unrecorded` redoes it)."""
         source = out / folder
+        (self.root / folder / DONE_MARKER).unlink(missing_ok=True)
+        shutil.rmtree(self.root / folder, ignore_errors=True)  # step folders never nest
         for path in sorted(source.rglob("*")):
             relative = path.relative_to(source)
             if not path.is_file() or self.SKIPPED_DIRS & set(relative.parts[:-1]):
+                continue
+            if relative == Path(DONE_MARKER):
                 continue
             if path.suffix == ".hdf5":
                 continue
@@ -81,6 +90,17 @@ class ResultsStore:
                 continue
             shutil.copy2(path, target)
         shutil.copy2(out / "config.json", self.root / "config.json")
+        shutil.copy2(source / DONE_MARKER, self.root / folder / DONE_MARKER)
+
+    def export_unrecorded(self, out: Path, folders: list[str]) -> list[str]:
+        """Export the steps finished in `out` that this store has no finished record of (an earlier
+        invocation was killed between finishing a step and exporting it)."""
+        exported = []
+        for folder in folders:
+            if (out / folder / DONE_MARKER).is_file() and not (self.root / folder / DONE_MARKER).is_file():
+                self.export(out, folder)
+                exported.append(folder)
+        return exported
 
     def export_results(self, out: Path) -> None:
         for name in ("results.json", "results.md", "funnel.png", "config.json"):
