@@ -122,6 +122,18 @@ def test_results_table_counts_equal_the_per_episode_records_pooled_over_training
 
 
 @pytest.mark.slow
+def test_grasped_failures_split_into_released_and_held_add_up_to_the_funnel(compared):
+    results = json.loads((compared / "results.json").read_text())
+    for label, row in results["table"].items():
+        for task, funnel in row["tasks"].items():
+            outcomes = results["after_grasp"][label]["tasks"][task]
+            counts = funnel["counts"]
+            assert outcomes["grasped"] == counts["grasp"]
+            assert outcomes["released"] + outcomes["held"] == counts["grasp"] - counts["grasp_and_task"]
+    assert "## After the grasp" in (compared / "results.md").read_text()
+
+
+@pytest.mark.slow
 def test_every_method_is_compared_with_the_first_run_over_its_training_seeds(compared, config):
     results = json.loads((compared / "results.json").read_text())
     bootstrap, table = results["bootstrap"], results["table"]

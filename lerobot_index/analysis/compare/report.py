@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING
 from lerobot_index.analysis.bootstrap import markdown as bootstrap_markdown
 from lerobot_index.analysis.bootstrap import seed_episode_bootstrap
 from lerobot_index.analysis.compare.claims import claims_markdown, evaluate_claims
+from lerobot_index.analysis.grasp_outcomes import markdown as outcomes_markdown
+from lerobot_index.analysis.grasp_outcomes import outcomes_table
 from lerobot_index.steps import machine, now, read_record
 
 if TYPE_CHECKING:
@@ -40,6 +42,7 @@ def write_report(comparison: Comparison) -> dict:
         pooled.setdefault(c.runs[name].label, []).extend(eps)
         by_seed.setdefault(c.runs[name].label, []).append(eps)
     table = funnel_table(pooled)
+    after_grasp = outcomes_table(pooled)
     # every method against the first run's: the comparison's first run is the method under test
     pairs = [(claim.better, claim.worse) for claim in c.claims]
     bootstrap = seed_episode_bootstrap(by_seed, reference=c.runs[evaluated[0]].label, pairs=pairs)
@@ -51,6 +54,7 @@ def write_report(comparison: Comparison) -> dict:
         sweep_bootstrap = _sweep_differences(comparison.out / "sweep_gamma", sweep["offsets"])
     results = {
         "table": table,
+        "after_grasp": after_grasp,
         "bootstrap": bootstrap,
         "claims": claims,
         "runs": {
@@ -74,7 +78,7 @@ def write_report(comparison: Comparison) -> dict:
         "finished": now(),
     }
     (comparison.out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    tables = markdown(table), bootstrap_markdown(bootstrap, c.task_names)
+    tables = markdown(table), outcomes_markdown(after_grasp), bootstrap_markdown(bootstrap, c.task_names)
     (comparison.out / "results.md").write_text(_results_markdown(results, *tables))
     return results
 
@@ -100,7 +104,7 @@ def _chosen_checkpoint(comparison: Comparison, name: str) -> dict:
     return {"step": summary["chosen"], "validation_task_successes": summary["task_successes"]}
 
 
-def _results_markdown(results: dict, table_md: str, bootstrap_md: str) -> str:
+def _results_markdown(results: dict, table_md: str, after_grasp_md: str, bootstrap_md: str) -> str:
     c = results["config"]
     git = results["git"]
     lines = [
@@ -136,6 +140,9 @@ def _results_markdown(results: dict, table_md: str, bootstrap_md: str) -> str:
         ),
         "![funnel](funnel.png)",
         "",
+        "## After the grasp",
+        "",
+        after_grasp_md,
         "## Seeds, episodes and differences",
         "",
         bootstrap_md,
