@@ -68,18 +68,17 @@ class ResultsStore:
         """Replace the store's record of step `folder` with the finished one in `out` (a step redone leaves
         none of its old files behind). The marker goes last, so that an export cut off midway leaves no
         record taken for finished (`export_unrecorded` redoes it)."""
-        source = out / folder
-        (self.root / folder / DONE_MARKER).unlink(missing_ok=True)
-        shutil.rmtree(self.root / folder, ignore_errors=True)  # step folders never nest
+        source, stored = out / folder, self.root / folder
+        (stored / DONE_MARKER).unlink(missing_ok=True)  # first: a removal cut off midway keeps no marker
+        shutil.rmtree(stored, ignore_errors=True)  # step folders never nest
+        stored.mkdir(parents=True)
         for path in sorted(source.rglob("*")):
             relative = path.relative_to(source)
             if not path.is_file() or self.SKIPPED_DIRS & set(relative.parts[:-1]):
                 continue
-            if relative == Path(DONE_MARKER):
+            if relative == Path(DONE_MARKER) or path.suffix == ".hdf5":
                 continue
-            if path.suffix == ".hdf5":
-                continue
-            target = self.root / folder / relative
+            target = stored / relative
             target.parent.mkdir(parents=True, exist_ok=True)
             if path.stat().st_size > self.MAX_BYTES:
                 packed = gzip.compress(path.read_bytes(), mtime=0)  # mtime=0: the same record, the same bytes
@@ -90,7 +89,7 @@ class ResultsStore:
                 continue
             shutil.copy2(path, target)
         shutil.copy2(out / "config.json", self.root / "config.json")
-        shutil.copy2(source / DONE_MARKER, self.root / folder / DONE_MARKER)
+        shutil.copy2(source / DONE_MARKER, stored / DONE_MARKER)
 
     def export_unrecorded(self, out: Path, folders: list[str]) -> list[str]:
         """Export the steps finished in `out` that this store has no finished record of (an earlier
