@@ -7,8 +7,8 @@
 #
 # QUEUE holds one `--runs` value per line; runs that share a training stage (an `eval_of` or `stage1_from`
 # run and the run it reads) go on one line, so that two lanes never train the same stage. A lane claims a
-# line before running it and marks it done once the comparison returns: a lane killed midway (a reboot, the
-# end of a sitting) leaves its line claimed by a dead process, and the next lane started takes it up again;
+# line before running it and marks it done once the comparison returns: a lane killed midway (a reboot, a
+# job's time limit) leaves its line claimed by a dead process, and the next lane started takes it up again;
 # the comparison itself resumes the half-done training from its last checkpoint and keeps finished episodes.
 # The claims live in OUTPUT_DIR/lanes/, beside what the comparison writes there; the queue is only read, so
 # it can be a file of the clone (benchmarks/compare_state_queue.txt). Lines may be appended while lanes run.

@@ -48,7 +48,7 @@ def test_the_line_of_a_killed_lane_is_run_by_the_next_lane(tmp_path):
         if claim.exists():
             break
         time.sleep(0.1)
-    os.killpg(lane.pid, signal.SIGKILL)  # the end of a sitting: the lane and its comparison, midway
+    os.killpg(lane.pid, signal.SIGKILL)  # a job's time limit: the lane and its comparison, midway
     lane.wait()
     assert not log.exists()
     fast, _ = _fake_compare(tmp_path, 0)

@@ -190,9 +190,8 @@ def test_a_record_over_the_size_limit_comes_back_byte_identical_from_its_compres
 
 
 def _finished_eval(out, episodes=b"[]"):
-    (out / "runs/act/eval").mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text("{}")
     _record(out / "runs/act/eval")
+    (out / "config.json").write_text("{}")
     (out / "runs/act/eval/episodes.json").write_bytes(episodes)
 
 
